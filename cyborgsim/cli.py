@@ -25,15 +25,19 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
     p.add_argument("--seed", type=_non_negative_int, default=0, help="cohort and noise seed")
     p.add_argument("--insects", type=_positive_int,
-                   help="response (default 4), imu2d/imu3d (default 3), wallbox (default 5): "
-                        "insects")
+                   help="response (default 4), natural (default 4), imu2d/imu3d (default 3), "
+                        "wallbox (default 5): insects")
     p.add_argument("--trials", type=_positive_int,
                    help="response: trials per stimulus kind and insect (default 20); "
                         "imu2d/imu3d: trials per insect (default 3)")
     p.add_argument("--duration", type=_positive_float, default=300.0,
                    help="imu2d/imu3d: longest trial, s")
     p.add_argument("--minutes", type=_positive_float,
-                   help="natural (default 30), wallbox (default 10): simulated minutes")
+                   help="natural (default 30), wallbox (default 10): simulated minutes per "
+                        "insect")
+    p.add_argument("--jobs", type=_positive_int,
+                   help="natural, wallbox: worker processes (default: one per insect, at most "
+                        "one per CPU core)")
     p.add_argument("--frames", type=_positive_int, default=200,
                    help="blob: noisy frames per distance")
     p = sub.add_parser("bench", help="speed benchmarks; writes summary.json")
@@ -89,11 +93,13 @@ def _run_study(args: argparse.Namespace) -> dict:
         elif args.name == "natural":
             from cyborgsim.studies.natural import run_natural_study
 
-            summary = run_natural_study(staging, minutes=args.minutes or 30.0, seed=args.seed)
+            summary = run_natural_study(staging, minutes=args.minutes or 30.0, seed=args.seed,
+                                        insects=args.insects or 4, jobs=args.jobs)
         elif args.name == "wallbox":
             from cyborgsim.studies.natural import run_wall_check
 
-            summary = run_wall_check(args.minutes or 10.0, args.seed, args.insects or 5)
+            summary = run_wall_check(args.minutes or 10.0, args.seed, args.insects or 5,
+                                     args.jobs)
             write_json(staging / "summary.json", summary)
         elif args.name in ("imu2d", "imu3d"):
             from cyborgsim.studies import imu

@@ -24,12 +24,18 @@ from cyborgsim.natural import (
     draw_departure_angle,
 )
 from cyborgsim.studies.natural import (
+    InsectWalk,
     Trajectory,
+    WalkTask,
+    cohort_tasks,
     fit_censored_normal,
     fit_truncated_normal,
     fit_von_mises_kappa,
     measure,
+    parameter_entry,
+    pool_measurements,
     run_natural_study,
+    simulate_cohort,
 )
 from cyborgsim.world import InsectPlacement, PhysicsWorld
 
@@ -304,16 +310,70 @@ def test_fits_recover_censored_and_truncated_normals() -> None:
 
 
 def test_study_writes_measured_and_specified_per_parameter(tmp_path: Path) -> None:
-    summary = run_natural_study(tmp_path, minutes=1.5, seed=0)
+    summary = run_natural_study(tmp_path, minutes=0.75, seed=0, insects=2, jobs=1)
     written = json.loads((tmp_path / "summary.json").read_text())
     for key in ("straight_walk_length_m", "turn_angle_kappa", "turn_persistence",
                 "stop_probability", "stop_duration_s", "exit_probability",
                 "departure_angle_median_deg", "wall_following_share", "natural_speed_mps"):
         assert {"measured", "specified", "n"} <= set(written[key])
     assert written["stop_probability"]["specified"] == 0.21
-    assert summary["real_time_factor"] > 1.0
+    assert [p["insect"] for p in written["per_insect"]] == ["insect0", "insect1"]
+    assert summary["simulated_s"] == pytest.approx(90.0, abs=0.1)
+    assert summary["real_time_factor"] > 1.0 and not summary["interrupted"]
     assert (tmp_path / "path.png").stat().st_size > 0
     assert (tmp_path / "distributions.png").stat().st_size > 0
+
+
+def test_entry_flags_recovery_consistency_and_precision() -> None:
+    tight = parameter_entry(1.40, 1.5, 300, ci95=(1.30, 1.50))
+    assert tight["recovered"] and tight["consistent_with_specified"] and tight["precise_enough"]
+    wide = parameter_entry(1.0, 1.5, 20, ci95=(0.4, 1.9))
+    assert not wide["recovered"] and wide["consistent_with_specified"]
+    assert not wide["precise_enough"]  # 20 samples cannot tell a 15 % miss from noise
+    spread = parameter_entry(0.20, 0.175, 50, spread=0.048)
+    assert spread["recovered"] and spread["tolerance"] == 0.048
+
+
+def _short_tasks(insects: int, minutes: float = 0.1) -> list[WalkTask]:
+    return cohort_tasks(minutes, 3, insects, (1.0, 1.0), NaturalWalkParams())
+
+
+def _end_pose(walk: InsectWalk) -> tuple[int, float, float]:
+    return walk.insect, float(walk.trajectory.x_m[-1]), float(walk.trajectory.y_m[-1])
+
+
+def test_cohort_walks_are_the_same_in_worker_processes_and_in_order() -> None:
+    alone, stopped = simulate_cohort(_short_tasks(3), 1, _end_pose)
+    pooled, stopped_pooled = simulate_cohort(_short_tasks(3), 2, _end_pose)
+    assert alone == pooled and not stopped and not stopped_pooled
+    assert [k for k, _, _ in alone] == [0, 1, 2]
+    assert len({(x, y) for _, x, y in alone}) == 3  # different insects, different walks
+
+
+def test_interrupted_cohort_keeps_what_it_recorded(monkeypatch: pytest.MonkeyPatch) -> None:
+    steps = itertools.count()
+    step = PhysicsWorld.step
+
+    def step_until_ctrl_c(self: PhysicsWorld, goals: list) -> None:
+        if next(steps) == 900:  # Ctrl-C 9 s into the second walk (6 s each)
+            raise KeyboardInterrupt
+        step(self, goals)
+
+    monkeypatch.setattr(PhysicsWorld, "step", step_until_ctrl_c)
+    walks, stopped = simulate_cohort(_short_tasks(3), 1, lambda walk: walk)
+    assert stopped and [w.insect for w in walks] == [0, 1]
+    assert [len(w.trajectory.t_s) for w in walks] == [600, 300]
+    assert walks[1].interrupted and not walks[0].interrupted
+
+
+def test_pooling_joins_samples_and_adds_counts() -> None:
+    plan = [("walk", 0.15), ("turn", 40.0), ("stop", 5.0), ("walk", 0.2), ("turn", -60.0)]
+    one = measure(_synthetic_trajectory(plan))
+    both = pool_measurements([one, one])
+    assert len(both.turn_angles_rad) == 2 * len(one.turn_angles_rad)
+    assert len(both.same_way) == 2 * len(one.same_way)  # no pair across insects
+    assert both.exits == 2 * one.exits and both.runs == []
+    assert both.in_band.size == 2 * one.in_band.size
 
 
 # ------------------------------------------------------------------ physics

@@ -39,10 +39,16 @@ Trajectory analysis (nothing read back from the state machine):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import math
+import multiprocessing
+import os
+import signal
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 import matplotlib
 
@@ -53,7 +59,7 @@ from scipy import optimize, special, stats
 
 from cyborgsim.arenas import InsectArena
 from cyborgsim.brain import InsectBrain
-from cyborgsim.insect import InsectProfile, draw_cohort
+from cyborgsim.insect import InsectProfile, cohort
 from cyborgsim.natural import NaturalWalk, NaturalWalkParams
 from cyborgsim.outputs import write_json
 from cyborgsim.world import InsectPlacement, PhysicsWorld
@@ -69,6 +75,8 @@ HEADING_WINDOW_S = 0.5
 MIN_WALL_EPISODE_S = 10.0
 EXIT_START_M = 0.06
 EXIT_CLEAR_M = 0.05
+
+T = TypeVar("T")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,50 +108,140 @@ class Run:
     i1: int
 
 
-def simulate_natural_walk(minutes: float, seed: int = 0,
-                          arena_size_m: tuple[float, float] = (1.0, 1.0),
-                          params: NaturalWalkParams | None = None,
-                          ) -> tuple[Trajectory, InsectProfile, float]:
-    """Walk insect 0 of the seed's cohort naturally from the arena centre.
+@dataclasses.dataclass(frozen=True)
+class WalkTask:
+    """One insect's natural walk: insect ``insect`` of a cohort of ``cohort_size`` (seed)."""
 
-    Returns the 100 Hz trajectory, the insect's profile and the wall-clock time of the loop (s).
-    """
-    profile = draw_cohort(1, seed)[0]
-    behaviour_seed, brain_seed, start_seed = np.random.SeedSequence([seed, 0x4E47]).spawn(3)
+    minutes: float
+    seed: int
+    insect: int
+    cohort_size: int
+    arena_size_m: tuple[float, float]
+    params: NaturalWalkParams
+
+
+@dataclasses.dataclass(frozen=True)
+class InsectWalk:
+    """A simulated natural walk: the insect's index and profile, its trajectory and the loop's
+    wall-clock time (s); ``interrupted``: Ctrl-C ended it early (the trajectory holds what was
+    recorded)."""
+
+    insect: int
+    trajectory: Trajectory
+    profile: InsectProfile
+    wall_clock_s: float
+    interrupted: bool = False
+
+
+def simulate_natural_walk(task: WalkTask) -> InsectWalk:
+    """Walk one insect naturally from the arena centre, heading drawn from the seed."""
+    profile = cohort(task.cohort_size, task.seed)[task.insect]
+    behaviour_seed, brain_seed, start_seed = np.random.SeedSequence(
+        [task.seed, 0x4E47, task.insect]).spawn(3)
     heading_deg = float(np.random.default_rng(start_seed).uniform(0.0, 360.0))
-    world = PhysicsWorld(InsectArena(size_m=arena_size_m),
+    world = PhysicsWorld(InsectArena(size_m=task.arena_size_m),
                          [InsectPlacement(x_m=0.0, y_m=0.0, yaw_deg=heading_deg)])
     brain = InsectBrain(profile, NaturalWalk(profile, np.random.default_rng(behaviour_seed),
-                                             params), np.random.default_rng(brain_seed))
-    n = round(minutes * 60.0 / world.control_timestep_s)
+                                             task.params), np.random.default_rng(brain_seed))
+    n = round(task.minutes * 60.0 / world.control_timestep_s)
     pose = np.empty((n, 4))
     dt = world.control_timestep_s
+    recorded, interrupted = 0, False
     start = time.perf_counter()
-    for k in range(n):
-        body = world.body_state(0)
-        pose[k] = body.t_s, body.x_m, body.y_m, body.yaw_rad
-        world.step([brain.step(body, dt)])
+    try:
+        while recorded < n:
+            body = world.body_state(0)
+            pose[recorded] = body.t_s, body.x_m, body.y_m, body.yaw_rad
+            world.step([brain.step(body, dt)])
+            recorded += 1
+    except KeyboardInterrupt:
+        interrupted = True
     elapsed = time.perf_counter() - start
+    pose = pose[:recorded]
     trajectory = Trajectory(pose[:, 0], pose[:, 1], pose[:, 2], np.unwrap(pose[:, 3]),
-                            (float(arena_size_m[0]), float(arena_size_m[1])))
-    return trajectory, profile, elapsed
+                            (float(task.arena_size_m[0]), float(task.arena_size_m[1])))
+    return InsectWalk(task.insect, trajectory, profile, elapsed, interrupted)
 
 
-def run_wall_check(minutes: float = 10.0, seed: int = 0, insects: int = 5) -> dict:
+def _ignore_interrupts() -> None:
+    """Pool workers leave Ctrl-C to the parent, which keeps the walks already finished."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def simulate_cohort(tasks: list[WalkTask], jobs: int,
+                    analyse: Callable[[InsectWalk], T]) -> tuple[list[T], bool]:
+    """Run the walks, ``jobs`` at a time in worker processes (1: in this process), and
+    ``analyse`` each where it ran, in task order. Ctrl-C stops the run: what finished (and,
+    in this process, the part of the walk under way) is returned, with True."""
+    if jobs <= 1 or len(tasks) == 1:
+        done: list[T] = []
+        for task in tasks:
+            walk = simulate_natural_walk(task)
+            if len(walk.trajectory.t_s) > 1:
+                done.append(analyse(walk))
+            if walk.interrupted:
+                return done, True
+        return done, False
+    results: dict[int, T] = {}
+    work = functools.partial(_simulate_and_analyse, analyse=analyse)
+    with multiprocessing.get_context("fork").Pool(jobs, _ignore_interrupts) as pool:
+        try:
+            for k, result in pool.imap_unordered(work, enumerate(tasks)):
+                results[k] = result
+        except KeyboardInterrupt:
+            pool.terminate()
+            return [results[k] for k in sorted(results)], True
+    return [results[k] for k in sorted(results)], False
+
+
+def _simulate_and_analyse(job: tuple[int, WalkTask],
+                          analyse: Callable[[InsectWalk], T]) -> tuple[int, T]:
+    k, task = job
+    return k, analyse(simulate_natural_walk(task))
+
+
+def default_jobs(insects: int) -> int:
+    """Worker processes: one per insect, at most one per CPU core."""
+    return max(1, min(insects, os.cpu_count() or 1))
+
+
+def cohort_tasks(minutes: float, seed: int, insects: int, arena_size_m: tuple[float, float],
+                  params: NaturalWalkParams) -> list[WalkTask]:
+    return [WalkTask(minutes, seed, k, insects, arena_size_m, params) for k in range(insects)]
+
+
+@dataclasses.dataclass(frozen=True)
+class WallShare:
+    """One insect's share of time along walls, and its walk's simulated and loop time (s)."""
+
+    share: float
+    simulated_s: float
+    wall_clock_s: float
+
+
+def _wall_share(walk: InsectWalk) -> WallShare:
+    tr = walk.trajectory
+    return WallShare(float(np.mean(tr.wall_distance_m() < WALL_BAND_M)),
+                     float(len(tr.t_s) * tr.dt_s), walk.wall_clock_s)
+
+
+def run_wall_check(minutes: float = 10.0, seed: int = 0, insects: int = 5,
+                   jobs: int | None = None) -> dict:
     """The issue's check: natural walks of ``minutes`` in a 1 m x 1 m walled box, one per
-    insect (seeds seed, seed + 1, ...), each from the centre; the real-time factor and the
-    share of time along walls (thorax within the 4 cm wall band), mean and per insect.
+    insect of the seed's cohort, each from the centre; the real-time factor (simulated time
+    over the loop's time, per insect) and the share of time along walls (thorax within the
+    4 cm wall band), mean and per insect.
 
     Several insects, because one 10 min walk is short next to a wall episode (~5 min at
     P_exit 5 %): how soon an insect first meets a wall from the centre sways its share."""
-    shares, simulated, elapsed = [], 0.0, 0.0
-    for k in range(insects):
-        trajectory, _, wall_clock = simulate_natural_walk(minutes, seed + k, (1.0, 1.0))
-        shares.append(float(np.mean(trajectory.wall_distance_m() < WALL_BAND_M)))
-        simulated += minutes * 60.0
-        elapsed += wall_clock
-    return {"real_time_factor": simulated / elapsed, "wall_share": float(np.mean(shares)),
-            "wall_share_per_insect": shares}
+    tasks = cohort_tasks(minutes, seed, insects, (1.0, 1.0), NaturalWalkParams())
+    shares, interrupted = simulate_cohort(tasks, jobs or default_jobs(insects), _wall_share)
+    simulated = sum(s.simulated_s for s in shares)
+    elapsed = sum(s.wall_clock_s for s in shares)
+    return {"real_time_factor": simulated / elapsed if elapsed else None,
+            "wall_share": float(np.mean([s.share for s in shares])) if shares else None,
+            "wall_share_per_insect": [s.share for s in shares],
+            "insects_completed": len(shares), "interrupted": interrupted}
 
 
 # --------------------------------------------------------------------- segmentation
@@ -342,14 +440,30 @@ def measure(tr: Trajectory) -> Measurements:
                         np.array(departures))
 
 
+def pool_measurements(parts: list[Measurements]) -> Measurements:
+    """The insects' measurements as one sample (arrays joined, counts added; no runs).
+    Consecutive-decision pairs stay within each insect."""
+    values: dict = {}
+    for field in dataclasses.fields(Measurements):
+        items = [getattr(m, field.name) for m in parts]
+        if field.name == "runs":
+            values[field.name] = []
+        elif isinstance(items[0], np.ndarray):
+            values[field.name] = np.concatenate(items)
+        else:
+            values[field.name] = sum(items)
+    return Measurements(**values)
+
+
 # --------------------------------------------------------------------- summary
-def _entry(measured: float | None, specified: float | None, n: int,
+def parameter_entry(measured: float | None, specified: float | None, n: int,
            spread: float = 0.0, ci95: tuple[float, float] | None = None,
            **extra: object) -> dict:
     """One recovered parameter; recovered = within 15 % of the specified value or within its
     stated spread, whichever is wider. ``ci95``: the estimate's 95 % sampling interval;
     consistent = the specified value lies inside it (the estimate differs from it by no more
-    than sampling noise allows)."""
+    than sampling noise allows); precise_enough = the interval is no wider than the tolerance
+    on either side, so the study had samples enough to tell a miss from noise."""
     entry: dict = {"measured": measured, "specified": specified, "n": n}
     if specified is not None:
         tolerance = max(0.15 * abs(specified), spread)
@@ -358,6 +472,7 @@ def _entry(measured: float | None, specified: float | None, n: int,
         if ci95 is not None:
             entry["ci95"] = [float(ci95[0]), float(ci95[1])]
             entry["consistent_with_specified"] = bool(ci95[0] <= specified <= ci95[1])
+            entry["precise_enough"] = bool((ci95[1] - ci95[0]) / 2 <= tolerance)
     entry.update(extra)
     return entry
 
@@ -386,8 +501,11 @@ def _bootstrap(values: np.ndarray, statistic, seed: int = 0,
     return float(np.percentile(stats, 2.5)), float(np.percentile(stats, 97.5))
 
 
-def summarise(m: Measurements, profile: InsectProfile, params: NaturalWalkParams) -> dict:
-    """Measured vs specified, per FSM parameter (see the module docstring for the method)."""
+def summarise(m: Measurements, params: NaturalWalkParams,
+               speeds: list[tuple[float, float]]) -> dict:
+    """Measured vs specified, per FSM parameter (see the module docstring for the method).
+    ``speeds``: per insect with complete free walks, (mean walk speed measured, the profile's
+    natural speed), m/s."""
     p = params
     n_walks = len(m.walk_lengths_m) + len(m.censored_lengths_m)
     length_mean = length_sd = None
@@ -410,86 +528,130 @@ def summarise(m: Measurements, profile: InsectProfile, params: NaturalWalkParams
     log_beta = np.log(np.degrees(m.departure_angles_rad))
     beta_median = float(np.exp(np.mean(log_beta))) if n_beta else None
     beta_gsd = float(np.exp(np.std(log_beta, ddof=1))) if n_beta >= 2 else None
-    speed = float(np.mean(m.walk_speeds_mps)) if len(m.walk_speeds_mps) else None
+    speed = float(np.mean([v for v, _ in speeds])) if speeds else None
+    own_speed = float(np.mean([v for _, v in speeds])) if speeds else None
     return {
-        "straight_walk_length_m": _entry(
+        "straight_walk_length_m": parameter_entry(
             length_mean, p.walk_length_mean_m, n_walks, p.walk_length_sd_m,
             ci95=_bootstrap(m.walk_lengths_m, np.mean),
             complete=len(m.walk_lengths_m), censored=len(m.censored_lengths_m),
             method="normal ML fit, walks ending in the wall band right-censored"),
-        "straight_walk_length_sd_m": _entry(length_sd, p.walk_length_sd_m, n_walks),
-        "turn_angle_kappa": _entry(
+        "straight_walk_length_sd_m": parameter_entry(length_sd, p.walk_length_sd_m, n_walks),
+        "turn_angle_kappa": parameter_entry(
             kappa, p.turn_kappa, len(m.turn_angles_rad),
             ci95=_bootstrap(m.turn_angles_rad, fit_von_mises_kappa),
             mean_abs_turn_deg=(float(np.degrees(np.mean(np.abs(m.turn_angles_rad))))
                                if len(m.turn_angles_rad) else None),
             note="concentration open in SPEC; specified = the model's chosen value"),
-        "turn_persistence": _entry(persistence, p.turn_persistence, len(m.same_way),
+        "turn_persistence": parameter_entry(persistence, p.turn_persistence, len(m.same_way),
                                    ci95=_wilson(float(np.sum(m.same_way)), len(m.same_way))),
-        "stop_probability": _entry(
+        "stop_probability": parameter_entry(
             stop_probability, p.stop_probability, round(decisions),
             ci95=_wilson(free_stops + wall_stops, decisions),
             free_decisions=len(m.decision_stopped), free_stops=free_stops,
             wall_decisions_estimated=wall_decisions, wall_stops=wall_stops,
             method="stops per decision; wall decisions = distance along walls / fitted L"),
-        "stop_duration_s": _entry(
+        "stop_duration_s": parameter_entry(
             stop_mean, p.stop_mean_s, len(m.stop_durations_s), p.stop_sd_s,
             ci95=_bootstrap(m.stop_durations_s,
                             lambda v: fit_truncated_normal(v, MIN_STOP_S)[0]),
             raw_mean_s=float(np.mean(m.stop_durations_s)) if len(m.stop_durations_s) else None,
             method=f"parent normal of a normal truncated at the {MIN_STOP_S} s detection floor"),
-        "stop_duration_sd_s": _entry(stop_sd, p.stop_sd_s, len(m.stop_durations_s)),
-        "exit_probability": _entry(exit_probability, p.exit_probability, m.exits,
+        "stop_duration_sd_s": parameter_entry(stop_sd, p.stop_sd_s, len(m.stop_durations_s)),
+        "exit_probability": parameter_entry(exit_probability, p.exit_probability, m.exits,
                                    ci95=_wilson(m.exits, wall_decisions or 0.0),
                                    wall_decisions_estimated=wall_decisions),
-        "departure_angle_median_deg": _entry(
+        "departure_angle_median_deg": parameter_entry(
             beta_median, p.departure_median_deg, n_beta,
             ci95=_bootstrap(np.degrees(m.departure_angles_rad),
                             lambda v: float(np.exp(np.mean(np.log(v))))),
             values_deg=np.degrees(m.departure_angles_rad),
             note="exits made in a corner have no single wall to measure beta from"),
-        "departure_angle_gsd": _entry(
+        "departure_angle_gsd": parameter_entry(
             beta_gsd, p.departure_gsd, n_beta,
             ci95=_bootstrap(np.degrees(m.departure_angles_rad),
                             lambda v: float(np.exp(np.std(np.log(v), ddof=1))))),
-        "wall_following_share": _entry(
+        "wall_following_share": parameter_entry(
             float(np.mean(m.in_band)), None, len(m.in_band),
             band_m=WALL_BAND_M, criterion="> 0.5 in a 1 m x 1 m box (issue 3); SPEC gives none"),
-        "natural_speed_mps": _entry(
-            speed, profile.natural_speed_mps, len(m.walk_speeds_mps),
-            profile.natural_speed_trial_sd_mps,
-            sd_measured=float(np.std(m.walk_speeds_mps)) if len(m.walk_speeds_mps) else None,
-            population="2.0 +- 0.3 cm/s (SPEC); specified = this insect's own mean"),
+        "natural_speed_mps": parameter_entry(
+            speed, own_speed, len(speeds), 0.0,
+            walks=len(m.walk_speeds_mps),
+            sd_between_insects=float(np.std([v for v, _ in speeds])) if speeds else None,
+            sd_walks=float(np.std(m.walk_speeds_mps)) if len(m.walk_speeds_mps) else None,
+            method="mean over insects of the mean speed of complete free walks",
+            population="2.0 +- 0.3 cm/s (SPEC); specified = the mean of these insects' own "
+                       "natural speeds"),
     }
 
 
-def run_natural_study(out_dir: Path, minutes: float = 30.0, seed: int = 0,
-                      arena_size_m: tuple[float, float] = (1.0, 1.0)) -> dict:
-    """Simulate, recover the FSM parameters from the trajectory, write summary.json and plots."""
+@dataclasses.dataclass(frozen=True)
+class InsectResult:
+    """What one insect's walk shows; the trajectory is kept for the first insect's plot."""
+
+    insect: int
+    measurements: Measurements
+    profile: InsectProfile
+    simulated_s: float
+    wall_clock_s: float
+    trajectory: Trajectory | None
+
+
+def _measure_walk(walk: InsectWalk) -> InsectResult:
+    tr = walk.trajectory
+    return InsectResult(walk.insect, measure(tr), walk.profile, float(len(tr.t_s) * tr.dt_s),
+                        walk.wall_clock_s, tr if walk.insect == 0 else None)
+
+
+def run_natural_study(out_dir: Path, minutes: float = 30.0, seed: int = 0, insects: int = 4,
+                      arena_size_m: tuple[float, float] = (1.0, 1.0),
+                      jobs: int | None = None) -> dict:
+    """Walk each insect of the seed's cohort ``minutes`` (in parallel), recover the FSM
+    parameters from the trajectories, pooled, and write summary.json and plots."""
     params = NaturalWalkParams()
-    tr, profile, elapsed = simulate_natural_walk(minutes, seed, arena_size_m, params)
-    m = measure(tr)
-    recovered = summarise(m, profile, params)
+    tasks = cohort_tasks(minutes, seed, insects, arena_size_m, params)
+    start = time.perf_counter()
+    results, interrupted = simulate_cohort(tasks, jobs or default_jobs(insects), _measure_walk)
+    elapsed = time.perf_counter() - start
+    if not results:
+        raise KeyboardInterrupt  # nothing recorded: leave no output folder
+    m = pool_measurements([r.measurements for r in results])
+    speeds = [(float(np.mean(r.measurements.walk_speeds_mps)), r.profile.natural_speed_mps)
+              for r in results if len(r.measurements.walk_speeds_mps)]
+    recovered = summarise(m, params, speeds)
+    simulated = sum(r.simulated_s for r in results)
+    loop_s = sum(r.wall_clock_s for r in results)
     summary = {
         "protocol": {
-            "minutes": minutes, "seed": seed, "arena_size_m": list(arena_size_m),
-            "insect": profile.name, "start": "arena centre, random heading",
-            "record": "true thorax pose at 100 Hz",
+            "minutes_per_insect": minutes, "seed": seed, "insects": insects,
+            "arena_size_m": list(arena_size_m),
+            "start": "arena centre, random heading", "record": "true thorax pose at 100 Hz",
             "labels": f"turning: |yaw rate| over {SMOOTH_S} s > {TURNING_DPS} deg/s; walking: "
                       f"speed over {SMOOTH_S} s > {WALKING_SHARE} x median walking speed; "
                       f"runs < {MIN_RUN_S} s merged; stops: still >= {MIN_STOP_S} s",
             "wall_band_m": WALL_BAND_M,
+            "pooling": "each insect's walk analysed alone; decisions, walks, stops and exits "
+                       "pooled",
         },
-        "real_time_factor": minutes * 60.0 / elapsed,
-        "simulated_s": minutes * 60.0,
+        "interrupted": interrupted,
+        "insects_completed": len(results),
+        "simulated_s": simulated,
+        "real_time_factor": simulated / loop_s,
         "wall_clock_s": elapsed,
         "recovered_all": all(v.get("recovered", True) for v in recovered.values()),
         "consistent_all": all(v.get("consistent_with_specified", True)
                               for v in recovered.values()),
+        "precise_all": all(v.get("precise_enough", True) for v in recovered.values()),
         **recovered,
+        "per_insect": [{"insect": r.profile.name, "simulated_s": r.simulated_s,
+                        "wall_share": float(np.mean(r.measurements.in_band)),
+                        "free_decisions": len(r.measurements.turn_angles_rad),
+                        "exits": r.measurements.exits} for r in results],
     }
     write_json(out_dir / "summary.json", summary)
-    _plot_path(out_dir / "path.png", tr, m)
+    first = results[0]
+    if first.trajectory is not None:
+        _plot_path(out_dir / "path.png", first.trajectory, first.measurements)
     _plot_distributions(out_dir / "distributions.png", m, recovered, params)
     return summary
 
