@@ -309,6 +309,17 @@ def test_fits_recover_censored_and_truncated_normals() -> None:
     assert mean == pytest.approx(36.0, abs=1.5) and sd == pytest.approx(24.0, abs=1.0)
 
 
+def test_kappa_fit_conditioned_on_a_detection_floor_undoes_lost_small_turns() -> None:
+    rng = np.random.default_rng(2)
+    angles = rng.vonmises(0.0, 1.5, 20000)
+    floor = math.radians(8.0)
+    small = np.abs(angles) < floor
+    seen = angles[~small | (rng.random(angles.size) < 0.4)]  # most small turns go unseen
+    assert fit_von_mises_kappa(seen) < 1.4  # read low, as an unconditioned fit would
+    assert fit_von_mises_kappa(seen, floor) == pytest.approx(1.5, abs=0.06)
+    assert fit_von_mises_kappa(angles) == pytest.approx(1.5, abs=0.05)
+
+
 def test_study_writes_measured_and_specified_per_parameter(tmp_path: Path) -> None:
     summary = run_natural_study(tmp_path, minutes=0.75, seed=0, insects=2, jobs=1)
     written = json.loads((tmp_path / "summary.json").read_text())

@@ -22,7 +22,10 @@ Trajectory analysis (nothing read back from the state machine):
 - a *decision* in free walking is the pause (turning and still runs) after a free walk that
   ended outside the band; its turn angle is the heading change across it, and it holds a stop
   if it holds a still run of at least 1 s. Persistence: consecutive decisions turning the same
-  way. Kappa: von Mises fit (mean 0) of the turn angles;
+  way. Kappa: von Mises fit (mean 0) of the turn angles of at least 8 deg, conditioned on
+  that floor: a turn on the spot of a few degrees lasts a fraction of a second at 20 deg/s and
+  often blurs into the walking wobble, so small turns are undercounted and an unconditioned
+  fit would read kappa low (checked against the state machine's own log, see below);
 - stops are still runs of at least 1 s (the detection floor); their durations are fitted as a
   normal truncated at that floor, which recovers the specified N(36, 24) s truncated at 0;
 - along walls one walk of L ends in one decision, so the wall decisions are estimated as the
@@ -71,6 +74,7 @@ WALKING_SHARE = 0.3
 MIN_RUN_S = 0.15
 MIN_STOP_S = 1.0
 MIN_WALK_M = 0.01
+MIN_TURN_DEG = 8.0
 HEADING_WINDOW_S = 0.5
 MIN_WALL_EPISODE_S = 10.0
 EXIT_START_M = 0.06
@@ -323,15 +327,22 @@ def fit_truncated_normal(values: np.ndarray, low: float) -> tuple[float, float]:
     return float(res.x[0]), float(math.exp(res.x[1]))
 
 
-def fit_von_mises_kappa(angles_rad: np.ndarray) -> float:
-    """ML concentration of a von Mises with mean 0: solves I1(k)/I0(k) = mean(cos)."""
-    r = float(np.mean(np.cos(angles_rad)))
-    ratio = lambda k: special.i1e(k) / special.i0e(k) - r  # noqa: E731
-    if r <= 0.0:
+def fit_von_mises_kappa(angles_rad: np.ndarray, min_abs_rad: float = 0.0) -> float:
+    """ML concentration of a von Mises with mean 0 from the angles with |angle| >= min_abs_rad
+    (the others are dropped and the likelihood conditioned on |angle| >= min_abs_rad)."""
+    kept = np.abs(np.asarray(angles_rad, dtype=float))
+    kept = kept[kept >= min_abs_rad]
+    if kept.size == 0:
         return 0.0
-    if ratio(1e4) < 0.0:
-        return 1e4
-    return float(optimize.brentq(ratio, 1e-9, 1e4))
+    sum_cos = float(np.sum(np.cos(kept)))
+
+    def nll(kappa: float) -> float:
+        # log I0(k) = log i0e(k) + k; P(|angle| >= a) = 2 sf(a).
+        log_norm = math.log(special.i0e(kappa)) + kappa
+        log_kept = math.log(2.0 * stats.vonmises.sf(min_abs_rad, kappa)) if min_abs_rad else 0.0
+        return -(kappa * sum_cos - kept.size * (log_norm + log_kept))
+
+    return float(optimize.minimize_scalar(nll, bounds=(0.0, 500.0), method="bounded").x)
 
 
 # --------------------------------------------------------------------- analysis
@@ -345,6 +356,7 @@ class Measurements:
     censored_lengths_m: np.ndarray  # free walks that ended in the band (or at the end)
     walk_speeds_mps: np.ndarray  # of the complete free walks
     turn_angles_rad: np.ndarray  # one per free decision, signed (+ counter-clockwise)
+    decision_t_s: np.ndarray  # per free decision: when the walk before it ended
     decision_stopped: np.ndarray  # per free decision: a stop followed the turn
     same_way: np.ndarray  # per pair of consecutive free decisions: turned the same way
     stop_durations_s: np.ndarray
@@ -379,13 +391,14 @@ def measure(tr: Trajectory) -> Measurements:
         return run.label == "still" and (run.i1 - run.i0) * dt >= MIN_STOP_S and run.i1 < n
 
     # Free decisions: the pause between a complete free walk and the next walk.
-    turns, stopped, decision_after = [], [], {}
+    turns, stopped, decision_t, decision_after = [], [], [], {}
     for a, b in itertools.pairwise(walks):
         if a not in complete:
             continue
         before = _mean_heading(yaw[max(runs[a].i0, runs[a].i1 - window):runs[a].i1])
         after = _mean_heading(yaw[runs[b].i0:min(runs[b].i1, runs[b].i0 + window)])
         decision_after[a] = len(turns)
+        decision_t.append(float(tr.t_s[runs[a].i1 - 1]))
         turns.append(_wrap(after - before))
         stopped.append(any(is_stop(r) for r in runs[a + 1:b]))
     same_way = []
@@ -434,7 +447,7 @@ def measure(tr: Trajectory) -> Measurements:
         after = _mean_heading(yaw[r.i0:min(r.i1, r.i0 + window)])
         departures.append(abs(_wrap(after - tangent)))
     return Measurements(runs, in_band, np.array(lengths), np.array(censored), np.array(speeds),
-                        np.array(turns), np.array(stopped, dtype=bool),
+                        np.array(turns), np.array(decision_t), np.array(stopped, dtype=bool),
                         np.array(same_way, dtype=bool), np.array(durations),
                         np.array(stop_in_band, dtype=bool), wall_distance, exits,
                         np.array(departures))
@@ -511,7 +524,9 @@ def summarise(m: Measurements, params: NaturalWalkParams,
     length_mean = length_sd = None
     if len(m.walk_lengths_m) >= 3:
         length_mean, length_sd = fit_censored_normal(m.walk_lengths_m, m.censored_lengths_m)
-    kappa = fit_von_mises_kappa(m.turn_angles_rad) if len(m.turn_angles_rad) >= 3 else None
+    min_turn = math.radians(MIN_TURN_DEG)
+    fit_kappa = functools.partial(fit_von_mises_kappa, min_abs_rad=min_turn)
+    kappa = fit_kappa(m.turn_angles_rad) if len(m.turn_angles_rad) >= 3 else None
     persistence = float(np.mean(m.same_way)) if len(m.same_way) else None
     free_stops = int(np.sum(m.decision_stopped))
     wall_stops = int(np.sum(m.stop_in_band))
@@ -539,7 +554,9 @@ def summarise(m: Measurements, params: NaturalWalkParams,
         "straight_walk_length_sd_m": parameter_entry(length_sd, p.walk_length_sd_m, n_walks),
         "turn_angle_kappa": parameter_entry(
             kappa, p.turn_kappa, len(m.turn_angles_rad),
-            ci95=_bootstrap(m.turn_angles_rad, fit_von_mises_kappa),
+            ci95=_bootstrap(m.turn_angles_rad, fit_kappa),
+            fitted_turns=int(np.sum(np.abs(m.turn_angles_rad) >= min_turn)),
+            method=f"von Mises ML fit conditioned on |alpha| >= {MIN_TURN_DEG} deg",
             mean_abs_turn_deg=(float(np.degrees(np.mean(np.abs(m.turn_angles_rad))))
                                if len(m.turn_angles_rad) else None),
             note="concentration open in SPEC; specified = the model's chosen value"),
