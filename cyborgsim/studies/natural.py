@@ -75,10 +75,15 @@ MIN_RUN_S = 0.15
 MIN_STOP_S = 1.0
 MIN_WALK_M = 0.01
 MIN_TURN_DEG = 8.0
+MAX_WALK_M = 0.30
+MIN_DEPARTURE_DEG = 10.0
 HEADING_WINDOW_S = 0.5
 MIN_WALL_EPISODE_S = 10.0
 EXIT_START_M = 0.06
-EXIT_CLEAR_M = 0.05
+EXIT_CLEAR_M = 0.045
+ALIGNED_DEG = 15.0
+FOLLOWING_M = 0.03
+CLEAR_AHEAD_M = 0.25
 
 T = TypeVar("T")
 
@@ -303,13 +308,24 @@ def _wrap(angle: float) -> float:
 
 
 # --------------------------------------------------------------------- fits
-def fit_censored_normal(complete: np.ndarray, censored: np.ndarray) -> tuple[float, float]:
-    """ML mean and sd of a normal from complete values and right-censored ones (> value)."""
+def fit_censored_normal(complete: np.ndarray, censored: np.ndarray,
+                        upper: float = math.inf) -> tuple[float, float]:
+    """ML mean and sd of a normal from complete values and right-censored ones (> value),
+    conditioned on values <= ``upper``: complete values above it are dropped, and censored
+    ones at or above it say nothing and are dropped too."""
+    complete = np.asarray(complete, dtype=float)
+    censored = np.asarray(censored, dtype=float)
+    complete = complete[complete <= upper]
+    censored = censored[censored < upper]
+
     def nll(theta: np.ndarray) -> float:
         mu, log_sd = theta
         sd = math.exp(log_sd)
+        below = stats.norm.logcdf(upper, mu, sd) if math.isfinite(upper) else 0.0
+        tail = stats.norm.sf(censored, mu, sd) - stats.norm.sf(upper, mu, sd)
         return -(np.sum(stats.norm.logpdf(complete, mu, sd))
-                 + np.sum(stats.norm.logsf(censored, mu, sd)))
+                 + np.sum(np.log(np.maximum(tail, 1e-300)))
+                 - (complete.size + censored.size) * below)
     start = np.array([np.mean(complete), math.log(max(np.std(complete), 1e-3))])
     res = optimize.minimize(nll, start, method="Nelder-Mead")
     return float(res.x[0]), float(math.exp(res.x[1]))
@@ -325,6 +341,17 @@ def fit_truncated_normal(values: np.ndarray, low: float) -> tuple[float, float]:
     start = np.array([np.mean(values), math.log(max(np.std(values), 1e-3))])
     res = optimize.minimize(nll, start, method="Nelder-Mead")
     return float(res.x[0]), float(math.exp(res.x[1]))
+
+
+def fit_log_normal(values: np.ndarray, low: float) -> tuple[float, float]:
+    """ML median and geometric sd of a log-normal from the values >= ``low`` (>0), conditioned
+    on that floor; NaN with fewer than two such values."""
+    kept = np.asarray(values, dtype=float)
+    kept = kept[kept >= low]
+    if kept.size < 2:
+        return math.nan, math.nan
+    mu, sigma = fit_truncated_normal(np.log(kept), math.log(low))
+    return math.exp(mu), math.exp(sigma)
 
 
 def fit_von_mises_kappa(angles_rad: np.ndarray, min_abs_rad: float = 0.0) -> float:
@@ -363,7 +390,13 @@ class Measurements:
     stop_in_band: np.ndarray
     wall_distance_m: float  # walked along walls (forward odometry in the band)
     exits: int
-    departure_angles_rad: np.ndarray  # of the exits not made in a corner
+    departure_angles_rad: np.ndarray  # per exit; NaN for an exit made in a corner
+    exit_t_s: np.ndarray  # per exit: when its walk started
+
+    @property
+    def departures_rad(self) -> np.ndarray:
+        """The departure angles that could be measured (exits not made in a corner)."""
+        return self.departure_angles_rad[np.isfinite(self.departure_angles_rad)]
 
 
 def measure(tr: Trajectory) -> Measurements:
@@ -421,7 +454,7 @@ def measure(tr: Trajectory) -> Measurements:
     # Exits: a walk that starts near a wall after MIN_WALL_EPISODE_S (mostly) in the band and
     # takes the insect clear of it (it may meet the next wall before the walk ends).
     episode = round(MIN_WALL_EPISODE_S / dt)
-    exits, departures = 0, []
+    exits, departures, exit_t = 0, [], []
     for k in walks:
         r = runs[k]
         pause_start = r.i0
@@ -434,23 +467,31 @@ def measure(tr: Trajectory) -> Measurements:
                 or wall_m[r.i0:r.i1].max() < EXIT_CLEAR_M):
             continue
         exits += 1
+        exit_t.append(float(tr.t_s[r.i0]))
         # beta: from the wall's direction the insect was walking along to the new heading;
         # not defined in a corner (two walls within EXIT_START_M).
         half_x, half_y = tr.arena_size_m[0] / 2, tr.arena_size_m[1] / 2
         x, y = tr.x_m[pause_start], tr.y_m[pause_start]
         if max(half_x - abs(x), half_y - abs(y)) < EXIT_START_M:
+            departures.append(math.nan)
             continue
         tangent = math.pi / 2 if half_x - abs(x) < half_y - abs(y) else 0.0
         before = _mean_heading(yaw[pause_start - window:pause_start])
         if math.cos(before - tangent) < 0.0:
             tangent += math.pi
+        ahead = (half_x - math.cos(tangent) * x if abs(math.cos(tangent)) > 0.5
+                 else half_y - math.sin(tangent) * y)
+        if (abs(_wrap(before - tangent)) > math.radians(ALIGNED_DEG)
+                or wall_m[pause_start] > FOLLOWING_M or ahead < CLEAR_AHEAD_M):
+            departures.append(math.nan)
+            continue
         after = _mean_heading(yaw[r.i0:min(r.i1, r.i0 + window)])
         departures.append(abs(_wrap(after - tangent)))
     return Measurements(runs, in_band, np.array(lengths), np.array(censored), np.array(speeds),
                         np.array(turns), np.array(decision_t), np.array(stopped, dtype=bool),
                         np.array(same_way, dtype=bool), np.array(durations),
                         np.array(stop_in_band, dtype=bool), wall_distance, exits,
-                        np.array(departures))
+                        np.array(departures), np.array(exit_t))
 
 
 def pool_measurements(parts: list[Measurements]) -> Measurements:
@@ -511,7 +552,7 @@ def _bootstrap(values: np.ndarray, statistic, seed: int = 0,
     rng = np.random.default_rng(seed)
     stats = [statistic(values[rng.integers(0, len(values), len(values))])
              for _ in range(resamples)]
-    return float(np.percentile(stats, 2.5)), float(np.percentile(stats, 97.5))
+    return float(np.nanpercentile(stats, 2.5)), float(np.nanpercentile(stats, 97.5))
 
 
 def summarise(m: Measurements, params: NaturalWalkParams,
@@ -522,8 +563,17 @@ def summarise(m: Measurements, params: NaturalWalkParams,
     p = params
     n_walks = len(m.walk_lengths_m) + len(m.censored_lengths_m)
     length_mean = length_sd = None
+    # Walks as rows (length m, 1 if censored), so that the bootstrap resamples them together.
+    walks = np.concatenate([np.column_stack([m.walk_lengths_m, np.zeros(len(m.walk_lengths_m))]),
+                            np.column_stack([m.censored_lengths_m,
+                                             np.ones(len(m.censored_lengths_m))])])
+
+    def fit_walks(rows: np.ndarray) -> tuple[float, float]:
+        censored = rows[:, 1] > 0
+        return fit_censored_normal(rows[~censored, 0], rows[censored, 0], MAX_WALK_M)
+
     if len(m.walk_lengths_m) >= 3:
-        length_mean, length_sd = fit_censored_normal(m.walk_lengths_m, m.censored_lengths_m)
+        length_mean, length_sd = fit_walks(walks)
     min_turn = math.radians(MIN_TURN_DEG)
     fit_kappa = functools.partial(fit_von_mises_kappa, min_abs_rad=min_turn)
     kappa = fit_kappa(m.turn_angles_rad) if len(m.turn_angles_rad) >= 3 else None
@@ -539,19 +589,23 @@ def summarise(m: Measurements, params: NaturalWalkParams,
     if len(m.stop_durations_s) >= 3:
         stop_mean, stop_sd = fit_truncated_normal(m.stop_durations_s, MIN_STOP_S)
     exit_probability = m.exits / wall_decisions if wall_decisions else None
-    n_beta = len(m.departure_angles_rad)
-    log_beta = np.log(np.degrees(m.departure_angles_rad))
-    beta_median = float(np.exp(np.mean(log_beta))) if n_beta else None
-    beta_gsd = float(np.exp(np.std(log_beta, ddof=1))) if n_beta >= 2 else None
+    n_beta = len(m.departures_rad)
+    beta_median = beta_gsd = None
+    if np.sum(np.degrees(m.departures_rad) >= MIN_DEPARTURE_DEG) >= 3:
+        beta_median, beta_gsd = fit_log_normal(np.degrees(m.departures_rad), MIN_DEPARTURE_DEG)
     speed = float(np.mean([v for v, _ in speeds])) if speeds else None
     own_speed = float(np.mean([v for _, v in speeds])) if speeds else None
     return {
         "straight_walk_length_m": parameter_entry(
             length_mean, p.walk_length_mean_m, n_walks, p.walk_length_sd_m,
-            ci95=_bootstrap(m.walk_lengths_m, np.mean),
+            ci95=_bootstrap(walks, lambda v: fit_walks(v)[0]),
             complete=len(m.walk_lengths_m), censored=len(m.censored_lengths_m),
-            method="normal ML fit, walks ending in the wall band right-censored"),
-        "straight_walk_length_sd_m": parameter_entry(length_sd, p.walk_length_sd_m, n_walks),
+            longer_than_max=int(np.sum(m.walk_lengths_m > MAX_WALK_M)),
+            method=f"normal ML fit, walks ending in the wall band right-censored, conditioned "
+                   f"on L <= {MAX_WALK_M} m (longer ones: two walks joined by an unseen turn)"),
+        "straight_walk_length_sd_m": parameter_entry(
+            length_sd, p.walk_length_sd_m, n_walks,
+            ci95=_bootstrap(walks, lambda v: fit_walks(v)[1])),
         "turn_angle_kappa": parameter_entry(
             kappa, p.turn_kappa, len(m.turn_angles_rad),
             ci95=_bootstrap(m.turn_angles_rad, fit_kappa),
@@ -580,14 +634,16 @@ def summarise(m: Measurements, params: NaturalWalkParams,
                                    wall_decisions_estimated=wall_decisions),
         "departure_angle_median_deg": parameter_entry(
             beta_median, p.departure_median_deg, n_beta,
-            ci95=_bootstrap(np.degrees(m.departure_angles_rad),
-                            lambda v: float(np.exp(np.mean(np.log(v))))),
-            values_deg=np.degrees(m.departure_angles_rad),
+            ci95=_bootstrap(np.degrees(m.departures_rad),
+                            lambda v: fit_log_normal(v, MIN_DEPARTURE_DEG)[0]),
+            values_deg=np.degrees(m.departures_rad),
+            fitted_exits=int(np.sum(np.degrees(m.departures_rad) >= MIN_DEPARTURE_DEG)),
+            method=f"log-normal ML fit conditioned on beta >= {MIN_DEPARTURE_DEG} deg",
             note="exits made in a corner have no single wall to measure beta from"),
         "departure_angle_gsd": parameter_entry(
             beta_gsd, p.departure_gsd, n_beta,
-            ci95=_bootstrap(np.degrees(m.departure_angles_rad),
-                            lambda v: float(np.exp(np.std(np.log(v), ddof=1))))),
+            ci95=_bootstrap(np.degrees(m.departures_rad),
+                            lambda v: fit_log_normal(v, MIN_DEPARTURE_DEG)[1])),
         "wall_following_share": parameter_entry(
             float(np.mean(m.in_band)), None, len(m.in_band),
             band_m=WALL_BAND_M, criterion="> 0.5 in a 1 m x 1 m box (issue 3); SPEC gives none"),
@@ -714,6 +770,7 @@ def _plot_distributions(path: Path, m: Measurements, rec: dict,
     fit = rec["straight_walk_length_m"]["measured"], rec["straight_walk_length_sd_m"]["measured"]
     if fit[0] is not None:
         ax.plot(cm, stats.norm.pdf(cm, 100 * fit[0], 100 * fit[1]), "r--", label="fitted")
+    ax.axvline(100 * MAX_WALK_M, ls=":", color="0.4", label="fitted up to here")
     ax.set_xlabel("straight-walk length (cm)")
     ax.legend(fontsize=7)
     ax = axes[0, 1]
@@ -726,6 +783,9 @@ def _plot_distributions(path: Path, m: Measurements, rec: dict,
     if kappa is not None:
         ax.plot(deg, stats.vonmises.pdf(np.radians(deg), kappa) * math.pi / 180, "r--",
                 label=f"fitted kappa {kappa:.2f}")
+    for sign in (-1, 1):
+        ax.axvline(sign * MIN_TURN_DEG, ls=":", color="0.4",
+                   label="fitted beyond +-" + f"{MIN_TURN_DEG:g} deg" if sign > 0 else None)
     ax.set_xlabel("turn angle (deg, + CCW)")
     ax.legend(fontsize=7)
     ax = axes[0, 2]
@@ -742,8 +802,8 @@ def _plot_distributions(path: Path, m: Measurements, rec: dict,
     ax.legend(fontsize=7)
     ax = axes[1, 0]
     deg = np.linspace(1, 180, 300)
-    if len(m.departure_angles_rad):
-        ax.hist(np.degrees(m.departure_angles_rad), bins=np.arange(0, 181, 15), density=True,
+    if len(m.departures_rad):
+        ax.hist(np.degrees(m.departures_rad), bins=np.arange(0, 181, 15), density=True,
                 alpha=0.6)
     ax.plot(deg, stats.lognorm.pdf(deg, math.log(p.departure_gsd),
                                    scale=p.departure_median_deg), "k-",
@@ -753,6 +813,7 @@ def _plot_distributions(path: Path, m: Measurements, rec: dict,
     if fit[1] is not None and fit[1] > 1.0:
         ax.plot(deg, stats.lognorm.pdf(deg, math.log(fit[1]), scale=fit[0]), "r--",
                 label=f"fitted (median {fit[0]:.1f}, gsd {fit[1]:.2f})")
+    ax.axvline(MIN_DEPARTURE_DEG, ls=":", color="0.4", label="fitted from here")
     ax.set_xlabel("wall-departure angle beta (deg)")
     ax.legend(fontsize=7)
     ax = axes[1, 1]
