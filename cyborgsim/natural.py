@@ -123,6 +123,27 @@ class NaturalWalkParams:
             raise ValueError("wall_follow_reading_m must exceed wall_capture_m")
 
 
+@dataclasses.dataclass
+class DrawLog:
+    """What the state machine drew, in order: the ground truth a trajectory analysis can be
+    checked against (the analysis itself never reads it). Walk lengths (m, free and along
+    walls), free turns (rad, signed, + counter-clockwise), per decision whether a stop was
+    drawn, stop durations (s), per wall decision whether it was an exit, departure angles
+    (rad)."""
+
+    walk_lengths_m: list[float] = dataclasses.field(default_factory=list)
+    free_turns_rad: list[float] = dataclasses.field(default_factory=list)
+    decisions_stopped: list[bool] = dataclasses.field(default_factory=list)
+    stop_durations_s: list[float] = dataclasses.field(default_factory=list)
+    wall_decisions_exit: list[bool] = dataclasses.field(default_factory=list)
+    departures_rad: list[float] = dataclasses.field(default_factory=list)
+
+    def extend(self, other: DrawLog) -> None:
+        """Append another log's draws (pooling insects)."""
+        for field in dataclasses.fields(self):
+            getattr(self, field.name).extend(getattr(other, field.name))
+
+
 class State(enum.Enum):
     WALK = "walk"  # free straight walk
     TURN = "turn"  # von Mises turn on the spot
@@ -178,7 +199,7 @@ class NaturalWalk:
     """The natural-walking state machine, a ``Behaviour`` of ``InsectBrain``.
 
     Reproducible given ``rng``. ``state``, ``following_wall`` and ``wall_side`` (+1 wall on the
-    left, -1 on the right, 0 none) show what it is doing.
+    left, -1 on the right, 0 none) show what it is doing; ``drawn`` logs what it drew.
     """
 
     def __init__(self, profile: InsectProfile, rng: np.random.Generator,
@@ -193,6 +214,7 @@ class NaturalWalk:
         self._climb_until_m = -math.inf
         self._last_t: float | None = None
         self._last_yaw: float | None = None
+        self.drawn = DrawLog()
         self._decide(wall=False)
 
     # ----------------------------------------------------------------- public
@@ -276,6 +298,7 @@ class NaturalWalk:
     def _start_walk(self, wall: bool) -> None:
         self._reset_segment(State.WALL_WALK if wall else State.WALK)
         self._length_m = draw_walk_length(self.rng, self.params)
+        self.drawn.walk_lengths_m.append(self._length_m)
         self._speed_mps = draw_walk_speed(self.rng, self.profile, self.params)
         self._lost_m = 0.0
         self._timeout_s = 3.0 * self._length_m / self._speed_mps + self.params.give_up_s
@@ -288,22 +311,29 @@ class NaturalWalk:
 
     def _decide(self, wall: bool) -> None:
         """After a walk (and its turn or exit draw): a stop with P_stop, then a walk."""
-        if self.rng.random() < self.params.stop_probability:
+        stop = self.rng.random() < self.params.stop_probability
+        self.drawn.decisions_stopped.append(stop)
+        if stop:
             self._reset_segment(State.STOP)
             self._stop_s = draw_stop_duration(self.rng, self.params)
+            self.drawn.stop_durations_s.append(self._stop_s)
         else:
             self._start_walk(wall)
 
     def _end_free_walk(self) -> None:
         if self.rng.random() >= self.params.turn_persistence:
             self._last_turn_sign = -self._last_turn_sign
-        self._start_turn(State.TURN, self._last_turn_sign * draw_turn_magnitude(self.rng,
-                                                                                self.params))
+        turn = self._last_turn_sign * draw_turn_magnitude(self.rng, self.params)
+        self.drawn.free_turns_rad.append(turn)
+        self._start_turn(State.TURN, turn)
 
     def _end_wall_walk(self) -> None:
-        if self.rng.random() < self.params.exit_probability:
-            self._start_turn(State.WALL_EXIT,
-                             -self.wall_side * draw_departure_angle(self.rng, self.params))
+        leave = self.rng.random() < self.params.exit_probability
+        self.drawn.wall_decisions_exit.append(leave)
+        if leave:
+            beta = draw_departure_angle(self.rng, self.params)
+            self.drawn.departures_rad.append(beta)
+            self._start_turn(State.WALL_EXIT, -self.wall_side * beta)
         else:
             self._decide(wall=True)
 

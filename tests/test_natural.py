@@ -18,6 +18,7 @@ from cyborgsim.brain import InsectBrain
 from cyborgsim.insect import draw_cohort
 from cyborgsim.locomotion import BodyState, MotorGoal
 from cyborgsim.natural import (
+    DrawLog,
     NaturalWalk,
     NaturalWalkParams,
     State,
@@ -29,11 +30,13 @@ from cyborgsim.studies.natural import (
     WalkTask,
     cohort_tasks,
     fit_censored_normal,
+    fit_log_normal,
     fit_truncated_normal,
     fit_von_mises_kappa,
     measure,
     parameter_entry,
     pool_measurements,
+    realized_parameters,
     run_natural_study,
     simulate_cohort,
 )
@@ -167,6 +170,35 @@ def _walk_to_wall(params: NaturalWalkParams, seed: int = 0, duration_s: float = 
         log.append((sensed, walker.state, walker.following_wall))
         body.step(goal)
     return walker, body, log
+
+
+def test_draw_log_holds_what_the_machine_did() -> None:
+    walker = NaturalWalk(PROFILE, np.random.default_rng(5))
+    body = KinematicBody()
+    turned, turns, stops, stop_s = 0.0, [], 0, []
+    previous = None
+    while body.t < 3000.0:
+        goal = walker.step(body.state())
+        kind = ("walk" if goal.forward_speed_mps > 0 else
+                "turn" if goal.yaw_rate_radps != 0 else "stop")
+        if kind != previous and previous == "turn":
+            turns.append(turned)
+        if kind != previous and kind == "stop":
+            stops += 1
+            stop_s.append(0.0)
+        turned = turned + goal.yaw_rate_radps * body.dt if kind == "turn" else 0.0
+        if kind == "stop":
+            stop_s[-1] += body.dt
+        previous = kind
+        body.step(goal)
+    drawn = walker.drawn
+    n = len(turns)
+    assert n > 100
+    # Each turn is executed as drawn, to within one 0.1 s step at 20 deg/s.
+    np.testing.assert_allclose(turns, drawn.free_turns_rad[:n], atol=math.radians(2.1))
+    assert sum(drawn.decisions_stopped) in (stops, stops + 1)  # the last may be under way
+    np.testing.assert_allclose(stop_s[:-1], drawn.stop_durations_s[:stops - 1], atol=0.11)
+    assert not drawn.wall_decisions_exit and not drawn.departures_rad  # open space
 
 
 def test_wall_capture_at_2_cm_then_follows_the_wall() -> None:
@@ -307,6 +339,40 @@ def test_fits_recover_censored_and_truncated_normals() -> None:
     stops = rng.normal(36.0, 24.0, 20000)
     mean, sd = fit_truncated_normal(stops[stops > 1.0], 1.0)
     assert mean == pytest.approx(36.0, abs=1.5) and sd == pytest.approx(24.0, abs=1.0)
+
+
+def test_length_fit_conditioned_on_a_maximum_ignores_joined_walks() -> None:
+    rng = np.random.default_rng(4)
+    lengths = rng.normal(0.175, 0.048, 6000)
+    joined = lengths[:300] + lengths[300:600]  # 5 % of walks merged by an unseen small turn
+    seen = np.concatenate([joined, lengths[600:]])
+    mean, sd = fit_censored_normal(seen, np.array([]))
+    assert sd > 0.055  # the joined walks widen an unconditioned fit
+    mean, sd = fit_censored_normal(seen, np.array([]), upper=0.30)
+    assert mean == pytest.approx(0.175, abs=0.003) and sd == pytest.approx(0.048, abs=0.003)
+
+
+def test_log_normal_fit_conditioned_on_a_floor() -> None:
+    rng = np.random.default_rng(6)
+    beta = rng.lognormal(math.log(36.6), math.log(2.1), 20000)
+    seen = beta[(beta >= 10.0) | (rng.random(beta.size) < 0.3)]  # shallow exits mostly missed
+    median, gsd = fit_log_normal(seen, 10.0)
+    assert median == pytest.approx(36.6, rel=0.03) and gsd == pytest.approx(2.1, rel=0.03)
+    assert math.isnan(fit_log_normal(np.array([5.0, 50.0]), 10.0)[0])  # one value: no fit
+
+
+def test_realized_parameters_of_a_draw_log() -> None:
+    drawn = DrawLog(walk_lengths_m=[0.1, 0.2, 0.3], free_turns_rad=[0.5, 0.4, -0.3, -0.2],
+                    decisions_stopped=[True, False, False, False],
+                    stop_durations_s=[10.0, 20.0, 30.0],
+                    wall_decisions_exit=[False] * 19 + [True], departures_rad=[0.5, 0.7])
+    realized = realized_parameters(drawn)
+    assert realized["straight_walk_length_m"] == pytest.approx(0.2)
+    assert realized["turn_persistence"] == pytest.approx(2 / 3)
+    assert realized["stop_probability"] == 0.25 and realized["exit_probability"] == 0.05
+    assert realized["departure_angle_median_deg"] == pytest.approx(
+        math.degrees(math.sqrt(0.5 * 0.7)))
+    assert realized["turn_angle_kappa"] > 0
 
 
 def test_kappa_fit_conditioned_on_a_detection_floor_undoes_lost_small_turns() -> None:

@@ -63,7 +63,7 @@ from scipy import optimize, special, stats
 from cyborgsim.arenas import InsectArena
 from cyborgsim.brain import InsectBrain
 from cyborgsim.insect import InsectProfile, cohort
-from cyborgsim.natural import NaturalWalk, NaturalWalkParams
+from cyborgsim.natural import DrawLog, NaturalWalk, NaturalWalkParams
 from cyborgsim.outputs import write_json
 from cyborgsim.world import InsectPlacement, PhysicsWorld
 
@@ -131,13 +131,14 @@ class WalkTask:
 
 @dataclasses.dataclass(frozen=True)
 class InsectWalk:
-    """A simulated natural walk: the insect's index and profile, its trajectory and the loop's
-    wall-clock time (s); ``interrupted``: Ctrl-C ended it early (the trajectory holds what was
-    recorded)."""
+    """A simulated natural walk: the insect's index and profile, its trajectory, what its state
+    machine drew and the loop's wall-clock time (s); ``interrupted``: Ctrl-C ended it early
+    (the trajectory holds what was recorded)."""
 
     insect: int
     trajectory: Trajectory
     profile: InsectProfile
+    drawn: DrawLog
     wall_clock_s: float
     interrupted: bool = False
 
@@ -150,8 +151,8 @@ def simulate_natural_walk(task: WalkTask) -> InsectWalk:
     heading_deg = float(np.random.default_rng(start_seed).uniform(0.0, 360.0))
     world = PhysicsWorld(InsectArena(size_m=task.arena_size_m),
                          [InsectPlacement(x_m=0.0, y_m=0.0, yaw_deg=heading_deg)])
-    brain = InsectBrain(profile, NaturalWalk(profile, np.random.default_rng(behaviour_seed),
-                                             task.params), np.random.default_rng(brain_seed))
+    walker = NaturalWalk(profile, np.random.default_rng(behaviour_seed), task.params)
+    brain = InsectBrain(profile, walker, np.random.default_rng(brain_seed))
     n = round(task.minutes * 60.0 / world.control_timestep_s)
     pose = np.empty((n, 4))
     dt = world.control_timestep_s
@@ -169,7 +170,7 @@ def simulate_natural_walk(task: WalkTask) -> InsectWalk:
     pose = pose[:recorded]
     trajectory = Trajectory(pose[:, 0], pose[:, 1], pose[:, 2], np.unwrap(pose[:, 3]),
                             (float(task.arena_size_m[0]), float(task.arena_size_m[1])))
-    return InsectWalk(task.insect, trajectory, profile, elapsed, interrupted)
+    return InsectWalk(task.insect, trajectory, profile, walker.drawn, elapsed, interrupted)
 
 
 def _ignore_interrupts() -> None:
@@ -658,6 +659,36 @@ def summarise(m: Measurements, params: NaturalWalkParams,
     }
 
 
+def realized_parameters(drawn: DrawLog) -> dict[str, float | None]:
+    """The parameters of what the state machine actually drew, keyed like the summary: the
+    sample the trajectory analysis should recover. It differs from the specified values by
+    sampling alone."""
+    lengths = np.array(drawn.walk_lengths_m)
+    turns = np.array(drawn.free_turns_rad)
+    stops = np.array(drawn.stop_durations_s)
+    departures = np.degrees(drawn.departures_rad)
+    stop_mean = stop_sd = None
+    if len(stops) >= 3:
+        stop_mean, stop_sd = fit_truncated_normal(stops, 0.0)
+    log_beta = np.log(departures)
+    return {
+        "straight_walk_length_m": float(np.mean(lengths)) if len(lengths) else None,
+        "straight_walk_length_sd_m": float(np.std(lengths)) if len(lengths) > 1 else None,
+        "turn_angle_kappa": fit_von_mises_kappa(turns) if len(turns) else None,
+        "turn_persistence": (float(np.mean(np.sign(turns[1:]) == np.sign(turns[:-1])))
+                             if len(turns) > 1 else None),
+        "stop_probability": (float(np.mean(drawn.decisions_stopped))
+                             if drawn.decisions_stopped else None),
+        "stop_duration_s": stop_mean,
+        "stop_duration_sd_s": stop_sd,
+        "exit_probability": (float(np.mean(drawn.wall_decisions_exit))
+                             if drawn.wall_decisions_exit else None),
+        "departure_angle_median_deg": float(np.exp(np.mean(log_beta))) if len(log_beta) else None,
+        "departure_angle_gsd": (float(np.exp(np.std(log_beta, ddof=1)))
+                                if len(log_beta) > 1 else None),
+    }
+
+
 @dataclasses.dataclass(frozen=True)
 class InsectResult:
     """What one insect's walk shows; the trajectory is kept for the first insect's plot."""
@@ -665,6 +696,7 @@ class InsectResult:
     insect: int
     measurements: Measurements
     profile: InsectProfile
+    drawn: DrawLog
     simulated_s: float
     wall_clock_s: float
     trajectory: Trajectory | None
@@ -672,7 +704,8 @@ class InsectResult:
 
 def _measure_walk(walk: InsectWalk) -> InsectResult:
     tr = walk.trajectory
-    return InsectResult(walk.insect, measure(tr), walk.profile, float(len(tr.t_s) * tr.dt_s),
+    return InsectResult(walk.insect, measure(tr), walk.profile, walk.drawn,
+                        float(len(tr.t_s) * tr.dt_s),
                         walk.wall_clock_s, tr if walk.insect == 0 else None)
 
 
@@ -692,6 +725,14 @@ def run_natural_study(out_dir: Path, minutes: float = 30.0, seed: int = 0, insec
     speeds = [(float(np.mean(r.measurements.walk_speeds_mps)), r.profile.natural_speed_mps)
               for r in results if len(r.measurements.walk_speeds_mps)]
     recovered = summarise(m, params, speeds)
+    drawn = DrawLog()
+    for r in results:
+        drawn.extend(r.drawn)
+    for key, value in realized_parameters(drawn).items():
+        entry = recovered[key]
+        entry["realized"] = value
+        if value and entry["measured"] is not None:
+            entry["error_vs_realized"] = (entry["measured"] - value) / value
     simulated = sum(r.simulated_s for r in results)
     loop_s = sum(r.wall_clock_s for r in results)
     summary = {
@@ -705,6 +746,9 @@ def run_natural_study(out_dir: Path, minutes: float = 30.0, seed: int = 0, insec
             "wall_band_m": WALL_BAND_M,
             "pooling": "each insect's walk analysed alone; decisions, walks, stops and exits "
                        "pooled",
+            "realized": "the parameters of what the state machines drew in this run (logged "
+                        "by them, never read by the analysis): the sample the analysis should "
+                        "recover; error_vs_realized = the analysis's own error",
         },
         "interrupted": interrupted,
         "insects_completed": len(results),
