@@ -1,12 +1,16 @@
-"""Natural-walk study: simulate one insect walking naturally, then recover the SPEC section 6
-parameters from its trajectory alone.
+"""Natural-walk study: simulate insects walking naturally, then recover the SPEC section 6
+parameters from their trajectories alone.
 
-Protocol: insect 0 of the seed's cohort starts at the arena centre with a random heading and
+Protocol: each insect of the seed's cohort starts at the arena centre with a random heading and
 walks under ``PhysicsWorld`` + ``InsectBrain(NaturalWalk)`` with no stimulation; the true pose
-is recorded at 100 Hz. Default arena 1 m x 1 m (the issue's wall-check box): big enough for
-free walks of several L (17.5 cm) between walls, small enough that the insect reaches the walls
-within minutes and follows them, so both regimes are measured. In a 2 m box the insect (seed 0),
-turning persistently, stayed in the open for the whole 30 min and wall following went unmeasured.
+is recorded at 100 Hz. The walks run in parallel worker processes (one per insect, at most one
+per core); each is analysed alone and the walks, decisions, stops and exits are pooled, the way
+a lab pools its animals. Pooling is what makes the rare events measurable: an insect makes
+about 7 exits an hour, and beta and P_exit need a few hundred to be known within 15 %.
+Default arena 1 m x 1 m (the issue's wall-check box): big enough for free walks of several L
+(17.5 cm) between walls, small enough that the insect reaches the walls within minutes and
+follows them, so both regimes are measured. In a 2 m box the insect (seed 0), turning
+persistently, stayed in the open for the whole 30 min and wall following went unmeasured.
 
 Trajectory analysis (nothing read back from the state machine):
 - every sample is labelled *turning* (|yaw rate| over 0.3 s, about one step, above 10 deg/s;
@@ -31,12 +35,25 @@ Trajectory analysis (nothing read back from the state machine):
 - along walls one walk of L ends in one decision, so the wall decisions are estimated as the
   distance walked along walls over the fitted mean L. Stop probability pools free and wall
   decisions; exit probability is exits per wall decision. An exit is a walk that starts within
-  6 cm of a wall after 10 s (90 %) in the band and takes the thorax more than 5 cm from every
-  wall (wall following stays within 4 cm, the exit turn itself swings the thorax out by up to
-  ~1 cm, and the walk may meet the next wall before it ends); beta is the angle from the wall's
-  direction the insect was walking along to the exit walk's heading (not measured for exits made
-  in a corner). Exits at beta below ~8 deg never clear 5 cm within one walk and are missed (~2 %
-  of them).
+  6 cm of a wall after 10 s (90 %) in the band and takes the thorax more than 4.5 cm from every
+  wall (wall following never took it beyond 4.1 cm, the exit turn itself swings it out by up
+  to ~1 cm, and the walk may meet the next wall before it ends);
+- beta is the angle from the wall's direction the insect was walking along to the exit walk's
+  heading. It is measured only where it is defined and observable whatever its value: the
+  exit starts from straight wall following (heading within 15 deg of the wall, thorax within
+  3 cm of it, no second wall within 6 cm) with 25 cm of wall clear ahead. Near a corner a
+  shallow exit meets the next wall before it clears the band, so it would be missed or read
+  as the next turn, and only steep exits would be measured there. The log-normal is fitted to
+  the angles of at least 10 deg, conditioned on that floor: a shallower exit gains under
+  ~3 cm in one walk and is rarely seen;
+- walk lengths are fitted up to 30 cm, conditioned on that: a longer "walk" is two walks
+  joined by an unseen small turn (a single L exceeds 30 cm with probability 0.5 %).
+
+Checking the analysis: ``NaturalWalk`` logs what it draws (``DrawLog``); the summary reports,
+per parameter, the value of those draws (``realized``, pooled over the insects) and the
+analysis's error against it (``error_vs_realized``). The analysis never reads the log. The
+floors and thresholds above were set from the log of a development run (seed 0, 24 insects x
+60 min): what the trajectory showed of each drawn turn and exit, by angle.
 """
 
 from __future__ import annotations
