@@ -65,6 +65,7 @@ import math
 import multiprocessing
 import os
 import signal
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -195,11 +196,19 @@ def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def simulate_cohort(tasks: list[WalkTask], jobs: int,
-                    analyse: Callable[[InsectWalk], T]) -> tuple[list[T], bool]:
+def _report(done: int, total: int, started: float) -> None:
+    """One progress line on stderr per finished walk."""
+    print(f"natural walks: {done}/{total} done, {time.perf_counter() - started:.0f} s",
+          file=sys.stderr, flush=True)
+
+
+def simulate_cohort(tasks: list[WalkTask], jobs: int, analyse: Callable[[InsectWalk], T],
+                    progress: bool = False) -> tuple[list[T], bool]:
     """Run the walks, ``jobs`` at a time in worker processes (1: in this process), and
     ``analyse`` each where it ran, in task order. Ctrl-C stops the run: what finished (and,
-    in this process, the part of the walk under way) is returned, with True."""
+    in this process, the part of the walk under way) is returned, with True. ``progress``:
+    a line on stderr per finished walk."""
+    started = time.perf_counter()
     if jobs <= 1 or len(tasks) == 1:
         done: list[T] = []
         for task in tasks:
@@ -208,6 +217,8 @@ def simulate_cohort(tasks: list[WalkTask], jobs: int,
                 done.append(analyse(walk))
             if walk.interrupted:
                 return done, True
+            if progress:
+                _report(len(done), len(tasks), started)
         return done, False
     results: dict[int, T] = {}
     work = functools.partial(_simulate_and_analyse, analyse=analyse)
@@ -215,6 +226,8 @@ def simulate_cohort(tasks: list[WalkTask], jobs: int,
         try:
             for k, result in pool.imap_unordered(work, enumerate(tasks)):
                 results[k] = result
+                if progress:
+                    _report(len(results), len(tasks), started)
         except KeyboardInterrupt:
             pool.terminate()
             return [results[k] for k in sorted(results)], True
@@ -262,7 +275,8 @@ def run_wall_check(minutes: float = 10.0, seed: int = 0, insects: int = 5,
     Several insects, because one 10 min walk is short next to a wall episode (~5 min at
     P_exit 5 %): how soon an insect first meets a wall from the centre sways its share."""
     tasks = cohort_tasks(minutes, seed, insects, (1.0, 1.0), NaturalWalkParams())
-    shares, interrupted = simulate_cohort(tasks, jobs or default_jobs(insects), _wall_share)
+    shares, interrupted = simulate_cohort(tasks, jobs or default_jobs(insects), _wall_share,
+                                          progress=True)
     simulated = sum(s.simulated_s for s in shares)
     elapsed = sum(s.wall_clock_s for s in shares)
     return {"real_time_factor": simulated / elapsed if elapsed else None,
@@ -734,7 +748,8 @@ def run_natural_study(out_dir: Path, minutes: float = 30.0, seed: int = 0, insec
     params = NaturalWalkParams()
     tasks = cohort_tasks(minutes, seed, insects, arena_size_m, params)
     start = time.perf_counter()
-    results, interrupted = simulate_cohort(tasks, jobs or default_jobs(insects), _measure_walk)
+    results, interrupted = simulate_cohort(tasks, jobs or default_jobs(insects), _measure_walk,
+                                           progress=True)
     elapsed = time.perf_counter() - start
     if not results:
         raise KeyboardInterrupt  # nothing recorded: leave no output folder
