@@ -415,7 +415,6 @@ class Measurements:
     censored_lengths_m: np.ndarray  # free walks that ended in the band (or at the end)
     walk_speeds_mps: np.ndarray  # of the complete free walks
     turn_angles_rad: np.ndarray  # one per free decision, signed (+ counter-clockwise)
-    decision_t_s: np.ndarray  # per free decision: when the walk before it ended
     decision_stopped: np.ndarray  # per free decision: a stop followed the turn
     same_way: np.ndarray  # per pair of consecutive free decisions: turned the same way
     stop_durations_s: np.ndarray
@@ -456,14 +455,13 @@ def measure(tr: Trajectory) -> Measurements:
         return run.label == "still" and (run.i1 - run.i0) * dt >= MIN_STOP_S and run.i1 < n
 
     # Free decisions: the pause between a complete free walk and the next walk.
-    turns, stopped, decision_t, decision_after = [], [], [], {}
+    turns, stopped, decision_after = [], [], {}
     for a, b in itertools.pairwise(walks):
         if a not in complete:
             continue
         before = _mean_heading(yaw[max(runs[a].i0, runs[a].i1 - window):runs[a].i1])
         after = _mean_heading(yaw[runs[b].i0:min(runs[b].i1, runs[b].i0 + window)])
         decision_after[a] = len(turns)
-        decision_t.append(float(tr.t_s[runs[a].i1 - 1]))
         turns.append(_wrap(after - before))
         stopped.append(any(is_stop(r) for r in runs[a + 1:b]))
     same_way = []
@@ -520,7 +518,7 @@ def measure(tr: Trajectory) -> Measurements:
         after = _mean_heading(yaw[r.i0:min(r.i1, r.i0 + window)])
         departures.append(abs(_wrap(after - tangent)))
     return Measurements(runs, in_band, np.array(lengths), np.array(censored), np.array(speeds),
-                        np.array(turns), np.array(decision_t), np.array(stopped, dtype=bool),
+                        np.array(turns), np.array(stopped, dtype=bool),
                         np.array(same_way, dtype=bool), np.array(durations),
                         np.array(stop_in_band, dtype=bool), wall_distance, exits,
                         np.array(departures), np.array(exit_t))
@@ -822,6 +820,10 @@ def _plot_path(path: Path, tr: Trajectory, m: Measurements) -> None:
     ax.add_patch(plt.Rectangle((-half_x + b, -half_y + b), 2 * (half_x - b), 2 * (half_y - b),
                                fill=False, lw=0.6, ls=":", color="0.5"))
     ax.plot(tr.x_m[0], tr.y_m[0], "r*", ms=10)
+    exit_i = np.minimum(np.searchsorted(tr.t_s, m.exit_t_s), len(tr.t_s) - 1)
+    ax.plot(tr.x_m[exit_i], tr.y_m[exit_i], "v", ms=5, color="tab:red", label="wall exits")
+    if len(exit_i):
+        ax.legend(fontsize=8, loc="upper right")
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
