@@ -407,6 +407,8 @@ def test_entry_flags_recovery_consistency_and_precision() -> None:
     wide = parameter_entry(1.0, 1.5, 20, ci95=(0.4, 1.9))
     assert not wide["recovered"] and wide["consistent_with_specified"]
     assert not wide["precise_enough"]  # 20 samples cannot tell a 15 % miss from noise
+    few = parameter_entry(1.7, 2.1, 9, ci95=(1.5, 1.9))
+    assert not few["precise_enough"]  # 9 values: the bootstrap interval is not trusted
     spread = parameter_entry(0.20, 0.175, 50, spread=0.048)
     assert spread["recovered"] and spread["tolerance"] == 0.048
 

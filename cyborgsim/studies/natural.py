@@ -103,6 +103,8 @@ ALIGNED_DEG = 15.0
 FOLLOWING_M = 0.03
 CLEAR_AHEAD_M = 0.25
 
+MIN_PRECISE_N = 30
+
 T = TypeVar("T")
 
 
@@ -547,7 +549,8 @@ def parameter_entry(measured: float | None, specified: float | None, n: int,
     stated spread, whichever is wider. ``ci95``: the estimate's 95 % sampling interval;
     consistent = the specified value lies inside it (the estimate differs from it by no more
     than sampling noise allows); precise_enough = the interval is no wider than the tolerance
-    on either side, so the study had samples enough to tell a miss from noise."""
+    on either side, so the study had samples enough to tell a miss from noise (never from
+    fewer than MIN_PRECISE_N samples, too few for a bootstrap interval to be trusted)."""
     entry: dict = {"measured": measured, "specified": specified, "n": n}
     if specified is not None:
         tolerance = max(0.15 * abs(specified), spread)
@@ -556,7 +559,8 @@ def parameter_entry(measured: float | None, specified: float | None, n: int,
         if ci95 is not None:
             entry["ci95"] = [float(ci95[0]), float(ci95[1])]
             entry["consistent_with_specified"] = bool(ci95[0] <= specified <= ci95[1])
-            entry["precise_enough"] = bool((ci95[1] - ci95[0]) / 2 <= tolerance)
+            entry["precise_enough"] = bool(n >= MIN_PRECISE_N
+                                           and (ci95[1] - ci95[0]) / 2 <= tolerance)
     entry.update(extra)
     return entry
 
