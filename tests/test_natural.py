@@ -7,6 +7,8 @@ import dataclasses
 import itertools
 import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -443,6 +445,37 @@ def test_interrupted_cohort_keeps_what_it_recorded(monkeypatch: pytest.MonkeyPat
     assert stopped and [w.insect for w in walks] == [0, 1]
     assert [len(w.trajectory.t_s) for w in walks] == [600, 300]
     assert walks[1].interrupted and not walks[0].interrupted
+
+
+CTRL_C_IN_A_POOL = """
+import os, signal, sys, time
+signal.signal(signal.SIGINT, signal.default_int_handler)
+from cyborgsim.studies import natural
+walk = natural.simulate_natural_walk
+
+def walk_or_press_ctrl_c(task):
+    if task.insect == 2:  # starts once insect 0 or 1 has finished
+        time.sleep(1.0)  # the finished walk's result reaches the parent first
+        os.kill(os.getppid(), signal.SIGINT)
+        time.sleep(60)
+    return walk(task)
+
+natural.simulate_natural_walk = walk_or_press_ctrl_c
+from cyborgsim.cli import main
+sys.exit(main(["study", "natural", "--insects", "4", "--minutes", "0.05", "--jobs", "2",
+               "--out", sys.argv[1]]))
+"""
+
+
+def test_ctrl_c_in_a_worker_pool_keeps_the_finished_walks(tmp_path: Path) -> None:
+    out = tmp_path / "natural"
+    done = subprocess.run([sys.executable, "-c", CTRL_C_IN_A_POOL, str(out)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 130, done.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] and 1 <= summary["insects_completed"] <= 3
+    kept = {p["insect"] for p in summary["per_insect"]}
+    assert "insect2" not in kept and kept <= {"insect0", "insect1", "insect3"}
 
 
 def test_pooling_joins_samples_and_adds_counts() -> None:
