@@ -1,0 +1,300 @@
+"""One study runner for every study: trials on Dask distributed, each kept on disk as it ends.
+
+A study lists its trials (``Trial``: a filesystem-safe key and the JSON parameters of one call of
+a module-level trial function) and hands them to ``run_trials``. The trials run in Dask worker
+processes: by default on an embedded ``LocalCluster`` (``workers`` processes, one thread each),
+or on an existing cluster (``scheduler``: its address, e.g. ``tcp://10.0.0.5:8786``).
+
+Each finished trial is written at once and atomically (a temporary file, then ``os.replace``) to
+``trial_dir/<key>.json``, with the trial function's name and the parameters it ran with. A rerun
+reuses a trial file only when both match; one made with other parameters, or one that cannot be
+read (corrupt, truncated), is computed again (the latter with a warning). So an interrupted
+study loses only the trials under way: Ctrl-C or SIGTERM stops the run, keeps what finished and
+returns ``interrupted=True``. Two runs writing to one trial folder at once are refused (the
+folder's lock, ``cyborgsim.outputs.OutputLock``).
+
+Trial files are Python's JSON, which keeps NaN and infinities (as ``NaN``, ``Infinity``), so a
+result read back from its file equals the one just computed; results are always handed back
+as read from JSON, whether computed now or earlier.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import logging
+import os
+import re
+import sys
+import time
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+
+from cyborgsim.outputs import OutputLock, sigterm_as_interrupt
+from cyborgsim.schema import ScenarioError
+
+CONNECT_TIMEOUT_S = 5.0  # an existing scheduler that does not answer within this is an error
+TRIAL_FILE_FORMAT = 1
+KEY_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
+class RunnerError(ScenarioError):
+    """A runner input that cannot be used (bad worker count, unreachable scheduler): one line
+    for the user; the CLI exits 2."""
+
+
+class TrialFileWarning(UserWarning):
+    """A trial file that could not be read and is computed again."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RunnerConfig:
+    """Where trials run: ``workers`` processes of an embedded LocalCluster (None: one per CPU
+    core, never more than there are trials to compute), or the existing cluster whose scheduler
+    is at ``scheduler``. ``progress``: a progress bar on stderr."""
+
+    workers: int | None = None
+    scheduler: str | None = None
+    progress: bool = True
+
+
+@dataclasses.dataclass(frozen=True)
+class Trial:
+    """One trial: ``key`` names its file (letters, digits, ``.``, ``_``, ``-``; unique within a
+    study); ``params`` are the JSON-serialisable arguments of the trial function."""
+
+    key: str
+    params: dict
+
+
+@dataclasses.dataclass
+class TrialResults:
+    """What ``run_trials`` got: ``results`` (key -> the trial function's dict, for every
+    finished trial, in the order the trials were given); ``interrupted`` (Ctrl-C or SIGTERM
+    stopped the run); ``recomputed`` (keys computed by this run, in the order they finished:
+    new trials, and trials whose file was stale or unreadable); ``skipped`` (keys whose file
+    from an earlier run was reused). ``workers``: the worker processes (threads for an existing
+    cluster) that ran them (0: none were needed); ``scheduler``: ``"local"`` or the address;
+    ``wall_clock_s``: the whole call, cluster start included; ``cluster_start_s``: the part
+    spent starting or connecting to the cluster; ``trial_s``: key -> seconds the trial function
+    ran in its worker (for every finished trial, earlier runs' included)."""
+
+    results: dict[str, dict]
+    interrupted: bool
+    recomputed: list[str]
+    skipped: list[str]
+    workers: int = 0
+    scheduler: str = "local"
+    wall_clock_s: float = 0.0
+    cluster_start_s: float = 0.0
+    trial_s: dict[str, float] = dataclasses.field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """The runner's part of a study's summary.json: how many trials, where and how long
+        (the speed-up of N workers over 1 is the ratio of two runs' ``wall_clock_s``)."""
+        return {"workers": self.workers, "scheduler": self.scheduler,
+                "trials_finished": len(self.results), "trials_computed": len(self.recomputed),
+                "trials_reused": len(self.skipped), "interrupted": self.interrupted,
+                "wall_clock_s": self.wall_clock_s, "cluster_start_s": self.cluster_start_s,
+                "trial_s_total": sum(self.trial_s.values())}
+
+
+def run_trials(fn: Callable[[dict], dict], trials: Sequence[Trial], trial_dir: Path,
+               config: RunnerConfig = RunnerConfig(), desc: str = "trials") -> TrialResults:
+    """Run ``fn(trial.params)`` for every trial without a valid file in ``trial_dir``, on
+    Dask, writing each result to ``trial_dir/<key>.json`` as it finishes (see the module
+    docstring). ``fn`` must be a module-level function returning a JSON-serialisable dict.
+    An exception in a trial stops the run and is raised here (finished trials are kept)."""
+    started = time.perf_counter()
+    _check(trials, config)
+    trial_dir = Path(trial_dir)
+    trial_dir.mkdir(parents=True, exist_ok=True)
+    function = f"{fn.__module__}.{fn.__qualname__}"
+    with OutputLock(trial_dir), sigterm_as_interrupt():
+        results: dict[str, dict] = {}
+        trial_s: dict[str, float] = {}
+        pending: list[Trial] = []
+        stale = 0
+        for trial in trials:
+            found = _read_trial(trial_dir / f"{trial.key}.json", function, trial.params)
+            if found is None:
+                pending.append(trial)
+            elif found == "stale":
+                stale += 1
+                pending.append(trial)
+            else:
+                results[trial.key], trial_s[trial.key] = found
+        if stale:
+            print(f"{trial_dir}: {stale} trial file(s) were made with other parameters; "
+                  "computing them again", file=sys.stderr)
+        skipped = [t.key for t in trials if t.key in results]
+        out = TrialResults(results, False, [], skipped,
+                           scheduler=config.scheduler or "local", trial_s=trial_s)
+        if pending:
+            progress = _progress_bar(len(trials), len(skipped), desc, config.progress)
+            try:
+                _compute(fn, pending, trial_dir, function, config, out, progress, started)
+            except KeyboardInterrupt:
+                out.interrupted = True
+            finally:
+                progress.close()
+        ordered = {t.key: out.results[t.key] for t in trials if t.key in out.results}
+        out.results = ordered
+        out.wall_clock_s = time.perf_counter() - started
+        return out
+
+
+def _check(trials: Sequence[Trial], config: RunnerConfig) -> None:
+    if config.workers is not None and (isinstance(config.workers, bool)
+                                       or not isinstance(config.workers, int)
+                                       or config.workers < 1):
+        raise RunnerError(f"workers must be an integer >= 1, got {config.workers!r}")
+    if config.workers is not None and config.scheduler is not None:
+        raise RunnerError("workers applies to the embedded cluster only; an existing cluster "
+                          "(scheduler) has the workers it was started with")
+    seen: set[str] = set()
+    for trial in trials:
+        if not KEY_PATTERN.fullmatch(trial.key):
+            raise ValueError(f"trial key {trial.key!r}: use letters, digits, '.', '_', '-' "
+                             "(not first)")
+        if trial.key in seen:
+            raise ValueError(f"trial key {trial.key!r} given twice")
+        seen.add(trial.key)
+        try:
+            json.dumps(trial.params)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"trial {trial.key}: params are not JSON-serialisable: "
+                             f"{err}") from None
+
+
+def _read_trial(path: Path, function: str,
+                params: dict) -> tuple[dict, float] | str | None:
+    """A trial file's (result, seconds); ``"stale"`` if made by another function or with
+    other parameters; None if there is none or it cannot be read (with a warning)."""
+    if not path.exists():
+        return None
+    try:
+        stored = json.loads(path.read_text())
+        if stored.get("format") != TRIAL_FILE_FORMAT:
+            raise ValueError(f"format {stored.get('format')!r}, not {TRIAL_FILE_FORMAT}")
+        if stored["function"] != function or stored["params"] != json.loads(json.dumps(params)):
+            return "stale"
+        result, seconds = stored["result"], float(stored["trial_s"])
+        if not isinstance(result, dict):
+            raise ValueError("result is not an object")
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError, AttributeError) as err:
+        warnings.warn(f"{path}: unreadable trial file ({type(err).__name__}: {err}); "
+                      "computing it again", TrialFileWarning, stacklevel=3)
+        return None
+    return result, seconds
+
+
+def _write_trial(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically: a reader sees the old file or the whole new one."""
+    temp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        temp.write_text(text)
+        os.replace(temp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            temp.unlink()
+
+
+def _call_trial(fn: Callable[[dict], dict], key: str, params: dict) -> tuple[str, float]:
+    """Run in a worker: the result as JSON text (so that the worker finds what does not
+    serialise) and the seconds it took."""
+    start = time.perf_counter()
+    result = fn(params)
+    seconds = time.perf_counter() - start
+    if not isinstance(result, dict):
+        raise TypeError(f"trial {key}: the trial function returned {type(result).__name__}, "
+                        "not a dict")
+    try:
+        return json.dumps(result), seconds
+    except (TypeError, ValueError) as err:
+        raise TypeError(f"trial {key}: result is not JSON-serialisable: {err}") from None
+
+
+def _compute(fn: Callable[[dict], dict], pending: list[Trial], trial_dir: Path, function: str,
+             config: RunnerConfig, out: TrialResults, progress, started: float) -> None:
+    from distributed import as_completed
+
+    with _client(config, len(pending)) as (client, workers):
+        out.workers = workers
+        out.cluster_start_s = time.perf_counter() - started
+        futures = {client.submit(_call_trial, fn, t.key, t.params, key=f"trial-{t.key}",
+                                 pure=False): t for t in pending}
+        try:
+            for future in as_completed(futures, loop=client.loop):
+                trial = futures[future]
+                text, seconds = future.result()
+                result = json.loads(text)
+                _write_trial(trial_dir / f"{trial.key}.json", json.dumps(
+                    {"format": TRIAL_FILE_FORMAT, "key": trial.key, "function": function,
+                     "params": trial.params, "trial_s": seconds, "result": result}))
+                out.results[trial.key] = result
+                out.trial_s[trial.key] = seconds
+                out.recomputed.append(trial.key)
+                progress.update(1)
+        finally:
+            client.cancel(list(futures))
+
+
+@contextlib.contextmanager
+def _client(config: RunnerConfig, pending: int) -> Iterator[tuple[object, int]]:
+    """A Dask client and its worker count: on a new LocalCluster, or connected to
+    ``config.scheduler`` (a RunnerError if it does not answer within CONNECT_TIMEOUT_S)."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    with _quiet_dask(), dask.config.set({"distributed.comm.timeouts.connect":
+                                         f"{CONNECT_TIMEOUT_S}s"}):
+        if config.scheduler is not None:
+            try:
+                client = Client(config.scheduler, timeout=CONNECT_TIMEOUT_S,
+                                set_as_default=False)
+            except (OSError, TimeoutError, ValueError) as err:
+                raise RunnerError(f"scheduler {config.scheduler}: no answer within "
+                                  f"{CONNECT_TIMEOUT_S:g} s ({type(err).__name__}: "
+                                  f"{str(err).splitlines()[0] if str(err) else ''})") from None
+            try:
+                workers = sum(client.nthreads().values())
+                yield client, workers
+            finally:
+                client.close()
+            return
+        workers = min(config.workers or os.cpu_count() or 1, pending)
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
+        try:
+            client = Client(cluster, set_as_default=False)
+            try:
+                yield client, workers
+            finally:
+                client.close()
+        finally:
+            cluster.close()
+
+
+@contextlib.contextmanager
+def _quiet_dask() -> Iterator[None]:
+    """Dask's own log lines (worker start and stop, shutdown chatter) are not the user's."""
+    loggers = [logging.getLogger(name) for name in ("distributed", "bokeh", "tornado")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
+
+
+def _progress_bar(total: int, done: int, desc: str, enabled: bool):
+    """Trials done of ``total`` with the time left, on stderr."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=done, desc=desc, unit="trial", file=sys.stderr,
+                disable=not enabled, dynamic_ncols=True, smoothing=0.1)
