@@ -7,10 +7,12 @@ import json
 import sys
 from pathlib import Path
 
-from cyborgsim.outputs import default_out_dir, staged_output, write_json
+from cyborgsim.outputs import default_out_dir, resumable_output, staged_output, write_json
 from cyborgsim.schema import ScenarioError
 
 STUDIES = ("gait", "response", "natural", "wallbox", "blob", "imu2d", "imu3d")
+# Studies whose trials run on cyborgsim.studies.runner: --workers, --scheduler, resumable --out.
+RUNNER_STUDIES = ("natural", "wallbox")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -22,7 +24,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
     p = sub.add_parser("study", help="run a study protocol and write summary.json and plots")
     p.add_argument("name", choices=STUDIES)
-    p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
+    p.add_argument("--out", type=Path,
+                   help="output folder (default: a new one under runs/); for " +
+                        ", ".join(RUNNER_STUDIES) + " an interrupted run keeps its finished "
+                        "trials in OUT.partial, and the same command with the same --out "
+                        "resumes there")
     p.add_argument("--seed", type=_non_negative_int, default=0, help="cohort and noise seed")
     p.add_argument("--insects", type=_positive_int,
                    help="response (default 4), natural (default 4), imu2d/imu3d (default 3), "
@@ -35,9 +41,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--minutes", type=_positive_float,
                    help="natural (default 30), wallbox (default 10): simulated minutes per "
                         "insect")
-    p.add_argument("--jobs", type=_positive_int,
-                   help="natural, wallbox: worker processes (default: one per insect, at most "
-                        "one per CPU core)")
+    p.add_argument("--workers", type=_positive_int,
+                   help=", ".join(RUNNER_STUDIES) + ": worker processes of the embedded Dask "
+                        "cluster (default: one per CPU core)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help=", ".join(RUNNER_STUDIES) + ": run the trials on the existing Dask "
+                        "cluster whose scheduler is at ADDRESS (e.g. tcp://host:8786)")
     p.add_argument("--frames", type=_positive_int, default=200,
                    help="blob: noisy frames per distance")
     p = sub.add_parser("bench", help="speed benchmarks; writes summary.json")
@@ -80,6 +89,12 @@ def _run_scenario(args: argparse.Namespace) -> dict:
 
 def _run_study(args: argparse.Namespace) -> dict:
     out = args.out or default_out_dir(f"study-{args.name}")
+    if args.name in RUNNER_STUDIES:
+        return _run_runner_study(args, out)
+    for flag in ("workers", "scheduler"):
+        if getattr(args, flag) is not None:
+            raise ScenarioError(f"--{flag} applies to the studies on the runner ("
+                                f"{', '.join(RUNNER_STUDIES)}), not to {args.name}")
     with staged_output(out) as staging:
         if args.name == "gait":
             from cyborgsim.studies.gait import run_gait_study
@@ -90,17 +105,6 @@ def _run_study(args: argparse.Namespace) -> dict:
 
             summary = run_response_study(staging, args.insects or 4, args.trials or 20,
                                          args.seed)
-        elif args.name == "natural":
-            from cyborgsim.studies.natural import run_natural_study
-
-            summary = run_natural_study(staging, minutes=args.minutes or 30.0, seed=args.seed,
-                                        insects=args.insects or 4, jobs=args.jobs)
-        elif args.name == "wallbox":
-            from cyborgsim.studies.natural import run_wall_check
-
-            summary = run_wall_check(args.minutes or 10.0, args.seed, args.insects or 5,
-                                     args.jobs)
-            write_json(staging / "summary.json", summary)
         elif args.name in ("imu2d", "imu3d"):
             from cyborgsim.studies import imu
 
@@ -112,6 +116,36 @@ def _run_study(args: argparse.Namespace) -> dict:
 
             summary = run_blob_study(staging, frames_per_distance=args.frames, seed=args.seed)
     print(f"wrote {out}")
+    return summary
+
+
+def _run_runner_study(args: argparse.Namespace, out: Path) -> dict:
+    """A study on the runner: its trial files survive an interruption in ``out``.partial, and
+    the same command with the same ``--out`` resumes there (cyborgsim.outputs.resumable_output)."""
+    from cyborgsim.studies.runner import RunnerConfig
+
+    if args.workers is not None and args.scheduler is not None:
+        raise ScenarioError("--workers applies to the embedded cluster only; the cluster at "
+                            "--scheduler has the workers it was started with")
+    runner = RunnerConfig(workers=args.workers, scheduler=args.scheduler)
+    with resumable_output(out, f"study {args.name}") as stage:
+        if stage.resumed:
+            print(f"resuming in {stage.path}", file=sys.stderr)
+        if args.name == "natural":
+            from cyborgsim.studies.natural import run_natural_study
+
+            summary = run_natural_study(stage.path, minutes=args.minutes or 30.0,
+                                        seed=args.seed, insects=args.insects or 4,
+                                        runner=runner)
+        else:
+            from cyborgsim.studies.natural import run_wall_check
+
+            summary = run_wall_check(stage.path / "trials", args.minutes or 10.0, args.seed,
+                                     args.insects or 5, runner)
+            write_json(stage.path / "summary.json", summary)
+        stage.finished = not summary.get("interrupted")
+    if stage.finished:
+        print(f"wrote {out}")
     return summary
 
 

@@ -183,10 +183,10 @@ def resumable_output(out_dir: Path, kind: str) -> Iterator[ResumableStage]:
         try:
             yield stage
         except BaseException:
-            _keep_or_remove(staging, created)
+            _keep_or_remove(staging, created, out_dir)
             raise
         if not stage.finished:
-            _keep_or_remove(staging, created)
+            _keep_or_remove(staging, created, out_dir)
             return
         marker.unlink()
         if out_dir.exists():
@@ -194,12 +194,12 @@ def resumable_output(out_dir: Path, kind: str) -> Iterator[ResumableStage]:
         staging.rename(out_dir)
 
 
-def _keep_or_remove(staging: Path, created: bool) -> None:
+def _keep_or_remove(staging: Path, created: bool, out_dir: Path) -> None:
     written = [p for p in staging.rglob("*") if p.is_file() and p.name != PARTIAL_MARKER]
     if created and not written:
         shutil.rmtree(staging, ignore_errors=True)
         return
-    print(f"kept {staging}: run the same command with the same --out to resume",
+    print(f"kept {staging}: to resume, run the same command with --out {out_dir}",
           file=sys.stderr)
 
 

@@ -7,8 +7,10 @@ import dataclasses
 import itertools
 import json
 import math
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +29,7 @@ from cyborgsim.natural import (
     draw_departure_angle,
 )
 from cyborgsim.studies.natural import (
-    InsectWalk,
+    PATH_EVERY,
     Trajectory,
     WalkTask,
     cohort_tasks,
@@ -35,15 +37,22 @@ from cyborgsim.studies.natural import (
     fit_log_normal,
     fit_truncated_normal,
     fit_von_mises_kappa,
+    insect_result,
     measure,
+    natural_trial,
     parameter_entry,
     pool_measurements,
     realized_parameters,
     run_natural_study,
     simulate_cohort,
+    simulate_natural_walk,
+    walk_task,
+    walk_task_params,
 )
+from cyborgsim.studies.runner import RunnerConfig
 from cyborgsim.world import InsectPlacement, PhysicsWorld
 
+ROOT = Path(__file__).resolve().parents[1]
 PROFILE = draw_cohort(1, seed=0)[0]
 CUTOFF_M = 0.1
 ANTENNA_BASE_M = (0.0175, 0.003)  # forward, lateral offset of the antenna rays (cockroach.xml)
@@ -389,7 +398,8 @@ def test_kappa_fit_conditioned_on_a_detection_floor_undoes_lost_small_turns() ->
 
 
 def test_study_writes_measured_and_specified_per_parameter(tmp_path: Path) -> None:
-    summary = run_natural_study(tmp_path, minutes=0.75, seed=0, insects=2, jobs=1)
+    summary = run_natural_study(tmp_path, minutes=0.75, seed=0, insects=2,
+                                runner=RunnerConfig(workers=1, progress=False))
     written = json.loads((tmp_path / "summary.json").read_text())
     for key in ("straight_walk_length_m", "turn_angle_kappa", "turn_persistence",
                 "stop_probability", "stop_duration_s", "exit_probability",
@@ -401,6 +411,9 @@ def test_study_writes_measured_and_specified_per_parameter(tmp_path: Path) -> No
     assert summary["real_time_factor"] > 1.0 and not summary["interrupted"]
     assert (tmp_path / "path.png").stat().st_size > 0
     assert (tmp_path / "distributions.png").stat().st_size > 0
+    assert sorted(p.name for p in (tmp_path / "trials").iterdir()) == ["insect-000.json",
+                                                                       "insect-001.json"]
+    assert summary["runner"]["workers"] == 1
 
 
 def test_entry_flags_recovery_consistency_and_precision() -> None:
@@ -419,63 +432,68 @@ def _short_tasks(insects: int, minutes: float = 0.1) -> list[WalkTask]:
     return cohort_tasks(minutes, 3, insects, (1.0, 1.0), NaturalWalkParams())
 
 
-def _end_pose(walk: InsectWalk) -> tuple[int, float, float]:
-    return walk.insect, float(walk.trajectory.x_m[-1]), float(walk.trajectory.y_m[-1])
+def end_pose_trial(params: dict) -> dict:
+    """A runner trial: the walk's insect and end position."""
+    walk = simulate_natural_walk(walk_task(params))
+    return {"insect": walk.insect, "x_m": float(walk.trajectory.x_m[-1]),
+            "y_m": float(walk.trajectory.y_m[-1])}
 
 
-def test_cohort_walks_are_the_same_in_worker_processes_and_in_order() -> None:
-    alone, stopped = simulate_cohort(_short_tasks(3), 1, _end_pose)
-    pooled, stopped_pooled = simulate_cohort(_short_tasks(3), 2, _end_pose)
-    assert alone == pooled and not stopped and not stopped_pooled
-    assert [k for k, _, _ in alone] == [0, 1, 2]
-    assert len({(x, y) for _, x, y in alone}) == 3  # different insects, different walks
+def test_cohort_walks_on_the_runner_are_the_walks_of_their_seeds(tmp_path: Path) -> None:
+    tasks = _short_tasks(3)
+    direct = [end_pose_trial(walk_task_params(task)) for task in tasks]
+    one = simulate_cohort(tasks, end_pose_trial, tmp_path / "one",
+                          RunnerConfig(workers=1, progress=False), "walks")
+    two = simulate_cohort(tasks, end_pose_trial, tmp_path / "two",
+                          RunnerConfig(workers=2, progress=False), "walks")
+    assert list(one.results.values()) == direct == list(two.results.values())
+    assert list(two.results) == ["insect-000", "insect-001", "insect-002"]  # in task order
+    assert len({(r["x_m"], r["y_m"]) for r in direct}) == 3  # different insects, walks
 
 
-def test_interrupted_cohort_keeps_what_it_recorded(monkeypatch: pytest.MonkeyPatch) -> None:
-    steps = itertools.count()
-    step = PhysicsWorld.step
-
-    def step_until_ctrl_c(self: PhysicsWorld, goals: list) -> None:
-        if next(steps) == 900:  # Ctrl-C 9 s into the second walk (6 s each)
-            raise KeyboardInterrupt
-        step(self, goals)
-
-    monkeypatch.setattr(PhysicsWorld, "step", step_until_ctrl_c)
-    walks, stopped = simulate_cohort(_short_tasks(3), 1, lambda walk: walk)
-    assert stopped and [w.insect for w in walks] == [0, 1]
-    assert [len(w.trajectory.t_s) for w in walks] == [600, 300]
-    assert walks[1].interrupted and not walks[0].interrupted
-
-
-CTRL_C_IN_A_POOL = """
-import os, signal, sys, time
-signal.signal(signal.SIGINT, signal.default_int_handler)
-from cyborgsim.studies import natural
-walk = natural.simulate_natural_walk
-
-def walk_or_press_ctrl_c(task):
-    if task.insect == 2:  # starts once insect 0 or 1 has finished
-        time.sleep(1.0)  # the finished walk's result reaches the parent first
-        os.kill(os.getppid(), signal.SIGINT)
-        time.sleep(60)
-    return walk(task)
-
-natural.simulate_natural_walk = walk_or_press_ctrl_c
-from cyborgsim.cli import main
-sys.exit(main(["study", "natural", "--insects", "4", "--minutes", "0.05", "--jobs", "2",
-               "--out", sys.argv[1]]))
-"""
+def test_insect_result_survives_its_trial_file() -> None:
+    task = _short_tasks(1, minutes=0.3)[0]
+    walk = simulate_natural_walk(task)
+    m = measure(walk.trajectory)
+    back = insect_result(json.loads(json.dumps(natural_trial(walk_task_params(task)))))
+    for field in dataclasses.fields(m):
+        mine, theirs = getattr(m, field.name), getattr(back.measurements, field.name)
+        if isinstance(mine, np.ndarray):
+            assert mine.dtype == theirs.dtype and np.array_equal(mine, theirs, equal_nan=True)
+        else:
+            assert mine == theirs
+    assert back.profile == walk.profile and back.drawn == walk.drawn
+    assert np.array_equal(back.path.x_m, walk.trajectory.x_m[::PATH_EVERY])
 
 
-def test_ctrl_c_in_a_worker_pool_keeps_the_finished_walks(tmp_path: Path) -> None:
+STUDY = ["-m", "cyborgsim", "study", "natural", "--insects", "6", "--minutes", "0.2",
+         "--workers", "2", "--out"]
+
+
+def test_ctrl_c_keeps_the_finished_walks_and_the_same_command_resumes(tmp_path: Path) -> None:
     out = tmp_path / "natural"
-    done = subprocess.run([sys.executable, "-c", CTRL_C_IN_A_POOL, str(out)],
-                          capture_output=True, text=True, timeout=120)
-    assert done.returncode == 130, done.stderr
+    trials = tmp_path / "natural.partial" / "trials"
+    run = subprocess.Popen([sys.executable, *STUDY, str(out)], cwd=ROOT,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 90.0
+    while not list(trials.glob("insect-*.json")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    run.send_signal(signal.SIGINT)
+    _, stderr = run.communicate(timeout=60)
+    assert run.returncode == 130, stderr
+    kept = {p.name: p.stat().st_mtime_ns for p in trials.glob("insect-*.json")}
+    partial = json.loads((trials.parent / "summary.json").read_text())
+    assert partial["interrupted"] and partial["insects_completed"] == len(kept) < 6
+    assert not out.exists() and f"--out {out}" in stderr
+    again = subprocess.run([sys.executable, *STUDY, str(out)], cwd=ROOT, capture_output=True,
+                           text=True, timeout=120)
+    assert again.returncode == 0, again.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["interrupted"] and 1 <= summary["insects_completed"] <= 3
-    kept = {p["insect"] for p in summary["per_insect"]}
-    assert "insect2" not in kept and kept <= {"insect0", "insect1", "insect3"}
+    assert not summary["interrupted"] and summary["insects_completed"] == 6
+    assert summary["runner"]["trials_reused"] == len(kept)
+    assert summary["runner"]["trials_computed"] == 6 - len(kept)
+    assert all((out / "trials" / name).stat().st_mtime_ns == t for name, t in kept.items())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["natural"]
 
 
 def test_pooling_joins_samples_and_adds_counts() -> None:

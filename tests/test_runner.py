@@ -75,6 +75,17 @@ def test_unreachable_scheduler_is_a_clear_error_within_seconds(tmp_path: Path) -
     assert not list(tmp_path.iterdir())
 
 
+def test_an_existing_cluster_runs_the_trials(tmp_path: Path) -> None:
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        done = run_trials(square, _trials(2), tmp_path,
+                          RunnerConfig(scheduler=cluster.scheduler_address, progress=False))
+    assert done.workers == 1 and done.scheduler == cluster.scheduler_address
+    assert sorted(done.recomputed) == ["sq-000", "sq-001"]
+
+
 def test_bad_worker_count_and_keys_are_refused(tmp_path: Path) -> None:
     with pytest.raises(RunnerError, match="workers"):
         run_trials(square, _trials(1), tmp_path, RunnerConfig(workers=0))

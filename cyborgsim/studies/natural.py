@@ -3,9 +3,10 @@ parameters from their trajectories alone.
 
 Protocol: each insect of the seed's cohort starts at the arena centre with a random heading and
 walks under ``PhysicsWorld`` + ``InsectBrain(NaturalWalk)`` with no stimulation; the true pose
-is recorded at 100 Hz. The walks run in parallel worker processes (one per insect, at most one
-per core); each is analysed alone and the walks, decisions, stops and exits are pooled, the way
-a lab pools its animals. Pooling is what makes the rare events measurable: an insect makes
+is recorded at 100 Hz. The walks are trials of the study runner (``cyborgsim.studies.runner``,
+one per insect, in Dask worker processes; each finished walk is kept, so a rerun resumes); each
+is analysed where it ran and the walks, decisions, stops and exits are pooled, the way a lab
+pools its animals. Pooling is what makes the rare events measurable: an insect makes
 about 7 exits an hour, and beta and P_exit need a few hundred to be known within 15 %.
 Default arena 1 m x 1 m (the issue's wall-check box): big enough for free walks of several L
 (17.5 cm) between walls, small enough that the insect reaches the walls within minutes and
@@ -62,14 +63,9 @@ import dataclasses
 import functools
 import itertools
 import math
-import multiprocessing
-import os
-import signal
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import TypeVar
 
 import matplotlib
 
@@ -83,6 +79,7 @@ from cyborgsim.brain import InsectBrain
 from cyborgsim.insect import InsectProfile, cohort
 from cyborgsim.natural import DrawLog, NaturalWalk, NaturalWalkParams
 from cyborgsim.outputs import write_json
+from cyborgsim.studies.runner import RunnerConfig, Trial, TrialResults, run_trials
 from cyborgsim.world import InsectPlacement, PhysicsWorld
 
 WALL_BAND_M = 0.04
@@ -105,7 +102,6 @@ CLEAR_AHEAD_M = 0.25
 
 MIN_PRECISE_N = 30
 
-T = TypeVar("T")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -193,62 +189,32 @@ def simulate_natural_walk(task: WalkTask) -> InsectWalk:
     return InsectWalk(task.insect, trajectory, profile, walker.drawn, elapsed, interrupted)
 
 
-def _ignore_interrupts() -> None:
-    """Pool workers leave Ctrl-C to the parent, which keeps the walks already finished."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+def walk_task_params(task: WalkTask) -> dict:
+    """A walk as the JSON parameters of a runner trial (what a trial file is checked against)."""
+    return {"minutes": task.minutes, "seed": task.seed, "insect": task.insect,
+            "cohort_size": task.cohort_size, "arena_size_m": list(task.arena_size_m),
+            "params": dataclasses.asdict(task.params)}
 
 
-def _report(done: int, total: int, started: float) -> None:
-    """One progress line on stderr per finished walk."""
-    print(f"natural walks: {done}/{total} done, {time.perf_counter() - started:.0f} s",
-          file=sys.stderr, flush=True)
+def walk_task(params: dict) -> WalkTask:
+    """The walk of a runner trial's parameters (``walk_task_params``' inverse)."""
+    return WalkTask(params["minutes"], params["seed"], params["insect"], params["cohort_size"],
+                    (float(params["arena_size_m"][0]), float(params["arena_size_m"][1])),
+                    NaturalWalkParams(**params["params"]))
 
 
-def simulate_cohort(tasks: list[WalkTask], jobs: int, analyse: Callable[[InsectWalk], T],
-                    progress: bool = False) -> tuple[list[T], bool]:
-    """Run the walks, ``jobs`` at a time in worker processes (1: in this process), and
-    ``analyse`` each where it ran, in task order. Ctrl-C stops the run: what finished (and,
-    in this process, the part of the walk under way) is returned, with True. ``progress``:
-    a line on stderr per finished walk."""
-    started = time.perf_counter()
-    if jobs <= 1 or len(tasks) == 1:
-        done: list[T] = []
-        for task in tasks:
-            walk = simulate_natural_walk(task)
-            if len(walk.trajectory.t_s) > 1:
-                done.append(analyse(walk))
-            if walk.interrupted:
-                return done, True
-            if progress:
-                _report(len(done), len(tasks), started)
-        return done, False
-    results: dict[int, T] = {}
-    work = functools.partial(_simulate_and_analyse, analyse=analyse)
-    with multiprocessing.get_context("fork").Pool(jobs, _ignore_interrupts) as pool:
-        try:
-            for k, result in pool.imap_unordered(work, enumerate(tasks)):
-                results[k] = result
-                if progress:
-                    _report(len(results), len(tasks), started)
-        except KeyboardInterrupt:
-            pool.terminate()
-            return [results[k] for k in sorted(results)], True
-    return [results[k] for k in sorted(results)], False
-
-
-def _simulate_and_analyse(job: tuple[int, WalkTask],
-                          analyse: Callable[[InsectWalk], T]) -> tuple[int, T]:
-    k, task = job
-    return k, analyse(simulate_natural_walk(task))
-
-
-def default_jobs(insects: int) -> int:
-    """Worker processes: one per insect, at most one per CPU core."""
-    return max(1, min(insects, os.cpu_count() or 1))
+def simulate_cohort(tasks: list[WalkTask], trial: Callable[[dict], dict], trial_dir: Path,
+                    config: RunnerConfig, desc: str) -> TrialResults:
+    """Run ``trial`` (a module-level function of ``walk_task_params``, simulating and analysing
+    one walk) for every walk on the study runner, keeping each finished one in ``trial_dir``;
+    walks finished there by an earlier run with the same parameters are reused. ``results``
+    in task order; ``interrupted``: Ctrl-C or SIGTERM stopped the run."""
+    trials = [Trial(f"insect-{task.insect:03d}", walk_task_params(task)) for task in tasks]
+    return run_trials(trial, trials, trial_dir, config, desc)
 
 
 def cohort_tasks(minutes: float, seed: int, insects: int, arena_size_m: tuple[float, float],
-                  params: NaturalWalkParams) -> list[WalkTask]:
+                 params: NaturalWalkParams) -> list[WalkTask]:
     return [WalkTask(minutes, seed, k, insects, arena_size_m, params) for k in range(insects)]
 
 
@@ -261,30 +227,34 @@ class WallShare:
     wall_clock_s: float
 
 
-def _wall_share(walk: InsectWalk) -> WallShare:
+def wall_share_trial(params: dict) -> dict:
+    """Runner trial of the wall check: one walk's ``WallShare`` (as a dict)."""
+    walk = simulate_natural_walk(walk_task(params))
     tr = walk.trajectory
-    return WallShare(float(np.mean(tr.wall_distance_m() < WALL_BAND_M)),
-                     float(len(tr.t_s) * tr.dt_s), walk.wall_clock_s)
+    return dataclasses.asdict(WallShare(float(np.mean(tr.wall_distance_m() < WALL_BAND_M)),
+                                        float(len(tr.t_s) * tr.dt_s), walk.wall_clock_s))
 
 
-def run_wall_check(minutes: float = 10.0, seed: int = 0, insects: int = 5,
-                   jobs: int | None = None) -> dict:
+def run_wall_check(trial_dir: Path, minutes: float = 10.0, seed: int = 0, insects: int = 5,
+                   runner: RunnerConfig | None = None) -> dict:
     """The issue's check: natural walks of ``minutes`` in a 1 m x 1 m walled box, one per
     insect of the seed's cohort, each from the centre; the real-time factor (simulated time
     over the loop's time, per insect) and the share of time along walls (thorax within the
-    4 cm wall band), mean and per insect.
+    4 cm wall band), mean and per insect. The walks are runner trials kept in ``trial_dir``.
 
     Several insects, because one 10 min walk is short next to a wall episode (~5 min at
     P_exit 5 %): how soon an insect first meets a wall from the centre sways its share."""
     tasks = cohort_tasks(minutes, seed, insects, (1.0, 1.0), NaturalWalkParams())
-    shares, interrupted = simulate_cohort(tasks, jobs or default_jobs(insects), _wall_share,
-                                          progress=True)
+    done = simulate_cohort(tasks, wall_share_trial, trial_dir, runner or RunnerConfig(),
+                           "wallbox walks")
+    shares = [WallShare(**r) for r in done.results.values()]
     simulated = sum(s.simulated_s for s in shares)
     elapsed = sum(s.wall_clock_s for s in shares)
     return {"real_time_factor": simulated / elapsed if elapsed else None,
             "wall_share": float(np.mean([s.share for s in shares])) if shares else None,
             "wall_share_per_insect": [s.share for s in shares],
-            "insects_completed": len(shares), "interrupted": interrupted}
+            "insects_completed": len(shares), "interrupted": done.interrupted,
+            "runner": done.summary()}
 
 
 # --------------------------------------------------------------------- segmentation
@@ -722,9 +692,14 @@ def realized_parameters(drawn: DrawLog) -> dict[str, float | None]:
     }
 
 
+PATH_EVERY = 10  # the first insect's path is kept for its plot at 100 Hz / PATH_EVERY
+BOOL_FIELDS = ("decision_stopped", "same_way", "stop_in_band")
+
+
 @dataclasses.dataclass(frozen=True)
 class InsectResult:
-    """What one insect's walk shows; the trajectory is kept for the first insect's plot."""
+    """What one insect's walk shows; the first insect's trajectory is kept for its plot, one
+    sample in ``PATH_EVERY``."""
 
     insect: int
     measurements: Measurements
@@ -732,26 +707,97 @@ class InsectResult:
     drawn: DrawLog
     simulated_s: float
     wall_clock_s: float
-    trajectory: Trajectory | None
+    path: Trajectory | None
 
 
-def _measure_walk(walk: InsectWalk) -> InsectResult:
+def natural_trial(params: dict) -> dict:
+    """Runner trial of the natural study: one walk (``walk_task_params``), measured where it
+    ran; the ``InsectResult`` as JSON (``insect_result`` reads it back)."""
+    walk = simulate_natural_walk(walk_task(params))
     tr = walk.trajectory
-    return InsectResult(walk.insect, measure(tr), walk.profile, walk.drawn,
-                        float(len(tr.t_s) * tr.dt_s),
-                        walk.wall_clock_s, tr if walk.insect == 0 else None)
+    m = measure(tr)
+    result = {"insect": walk.insect, "measurements": _measurements_json(m),
+              "profile": dataclasses.asdict(walk.profile),
+              "drawn": {k: [v.item() if isinstance(v, np.generic) else v for v in values]
+                        for k, values in dataclasses.asdict(walk.drawn).items()},
+              "simulated_s": float(len(tr.t_s) * tr.dt_s), "wall_clock_s": walk.wall_clock_s,
+              "path": None}
+    if walk.insect == 0:
+        result["path"] = {name: getattr(tr, name)[::PATH_EVERY].tolist()
+                          for name in ("t_s", "x_m", "y_m", "yaw_rad")}
+        result["path"]["arena_size_m"] = list(tr.arena_size_m)
+    return result
+
+
+def insect_result(found: dict) -> InsectResult:
+    """An ``InsectResult`` from ``natural_trial``'s JSON."""
+    path = found["path"]
+    trajectory = None
+    if path is not None:
+        trajectory = Trajectory(*(np.array(path[name], dtype=float)
+                                  for name in ("t_s", "x_m", "y_m", "yaw_rad")),
+                                arena_size_m=(path["arena_size_m"][0], path["arena_size_m"][1]))
+    return InsectResult(found["insect"], _measurements_from_json(found["measurements"]),
+                        InsectProfile(**found["profile"]), DrawLog(**found["drawn"]),
+                        found["simulated_s"], found["wall_clock_s"], trajectory)
+
+
+def _measurements_json(m: Measurements) -> dict:
+    """Measurements as JSON: runs as [label, i0, i1], the wall band as run lengths."""
+    out: dict = {}
+    for field in dataclasses.fields(Measurements):
+        value = getattr(m, field.name)
+        if field.name == "runs":
+            out["runs"] = [[r.label, r.i0, r.i1] for r in value]
+        elif field.name == "in_band":
+            out["in_band_run_lengths"] = _run_lengths(value)
+        elif isinstance(value, np.ndarray):
+            out[field.name] = value.tolist()
+        else:
+            out[field.name] = value
+    return out
+
+
+def _measurements_from_json(found: dict) -> Measurements:
+    values: dict = {}
+    for field in dataclasses.fields(Measurements):
+        if field.name == "runs":
+            values["runs"] = [Run(label, i0, i1) for label, i0, i1 in found["runs"]]
+        elif field.name == "in_band":
+            values["in_band"] = _from_run_lengths(found["in_band_run_lengths"])
+        elif field.name in ("wall_distance_m", "exits"):
+            values[field.name] = found[field.name]
+        else:
+            values[field.name] = np.array(found[field.name],
+                                          dtype=bool if field.name in BOOL_FIELDS else float)
+    return Measurements(**values)
+
+
+def _run_lengths(flags: np.ndarray) -> list[int]:
+    """Lengths of the alternating runs of a bool array, the first one of False (maybe 0)."""
+    edges = np.flatnonzero(np.diff(flags.astype(np.int8))) + 1
+    bounds = np.concatenate([[0], edges, [len(flags)]])
+    lengths = np.diff(bounds).tolist()
+    return [0, *lengths] if len(flags) and flags[0] else lengths
+
+
+def _from_run_lengths(lengths: list[int]) -> np.ndarray:
+    return np.repeat(np.arange(len(lengths)) % 2 == 1, lengths)
 
 
 def run_natural_study(out_dir: Path, minutes: float = 30.0, seed: int = 0, insects: int = 4,
                       arena_size_m: tuple[float, float] = (1.0, 1.0),
-                      jobs: int | None = None) -> dict:
-    """Walk each insect of the seed's cohort ``minutes`` (in parallel), recover the FSM
-    parameters from the trajectories, pooled, and write summary.json and plots."""
+                      runner: RunnerConfig | None = None) -> dict:
+    """Walk each insect of the seed's cohort ``minutes`` (runner trials, kept in
+    ``out_dir/trials``), recover the FSM parameters from the trajectories, pooled, and write
+    summary.json and plots."""
     params = NaturalWalkParams()
     tasks = cohort_tasks(minutes, seed, insects, arena_size_m, params)
     start = time.perf_counter()
-    results, interrupted = simulate_cohort(tasks, jobs or default_jobs(insects), _measure_walk,
-                                           progress=True)
+    done = simulate_cohort(tasks, natural_trial, out_dir / "trials", runner or RunnerConfig(),
+                           "natural walks")
+    results = [insect_result(found) for found in done.results.values()]
+    interrupted = done.interrupted
     elapsed = time.perf_counter() - start
     if not results:
         raise KeyboardInterrupt  # nothing recorded: leave no output folder
@@ -789,6 +835,7 @@ def run_natural_study(out_dir: Path, minutes: float = 30.0, seed: int = 0, insec
         "simulated_s": simulated,
         "real_time_factor": simulated / loop_s,
         "wall_clock_s": elapsed,
+        "runner": done.summary(),
         "recovered_all": all(v.get("recovered", True) for v in recovered.values()),
         "consistent_all": all(v.get("consistent_with_specified", True)
                               for v in recovered.values()),
@@ -801,22 +848,25 @@ def run_natural_study(out_dir: Path, minutes: float = 30.0, seed: int = 0, insec
     }
     write_json(out_dir / "summary.json", summary)
     first = results[0]
-    if first.trajectory is not None:
-        _plot_path(out_dir / "path.png", first.trajectory, first.measurements)
+    if first.path is not None:
+        _plot_path(out_dir / "path.png", first.path, first.measurements)
     _plot_distributions(out_dir / "distributions.png", m, recovered, params)
     return summary
 
 
 # --------------------------------------------------------------------- plots
 def _plot_path(path: Path, tr: Trajectory, m: Measurements) -> None:
+    """``tr``: the path one sample in PATH_EVERY; ``m``: measured on the whole trajectory."""
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
     colours = {"walk": "tab:blue", "turn": "tab:green", "still": "k"}
+    dt = tr.dt_s / PATH_EVERY
     for r in m.runs:
+        i0, i1 = r.i0 // PATH_EVERY, -(-r.i1 // PATH_EVERY)
         if r.label == "still":
-            if (r.i1 - r.i0) * tr.dt_s >= MIN_STOP_S:
-                ax.plot(tr.x_m[r.i0], tr.y_m[r.i0], "o", ms=3, color="k")
+            if (r.i1 - r.i0) * dt >= MIN_STOP_S:
+                ax.plot(tr.x_m[i0], tr.y_m[i0], "o", ms=3, color="k")
             continue
-        sl = slice(r.i0, min(r.i1 + 1, len(tr.t_s)))
+        sl = slice(i0, min(i1 + 1, len(tr.t_s)))
         ax.plot(tr.x_m[sl], tr.y_m[sl], lw=0.7, color=colours[r.label])
     half_x, half_y = tr.arena_size_m[0] / 2, tr.arena_size_m[1] / 2
     ax.add_patch(plt.Rectangle((-half_x, -half_y), 2 * half_x, 2 * half_y, fill=False, lw=2))

@@ -20,12 +20,14 @@ as read from JSON, whether computed now or earlier.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import dataclasses
 import json
 import logging
 import os
 import re
+import signal
 import sys
 import time
 import warnings
@@ -252,22 +254,21 @@ def _client(config: RunnerConfig, pending: int) -> Iterator[tuple[object, int]]:
     with _quiet_dask(), dask.config.set({"distributed.comm.timeouts.connect":
                                          f"{CONNECT_TIMEOUT_S}s"}):
         if config.scheduler is not None:
-            try:
-                client = Client(config.scheduler, timeout=CONNECT_TIMEOUT_S,
-                                set_as_default=False)
-            except (OSError, TimeoutError, ValueError) as err:
-                raise RunnerError(f"scheduler {config.scheduler}: no answer within "
-                                  f"{CONNECT_TIMEOUT_S:g} s ({type(err).__name__}: "
-                                  f"{str(err).splitlines()[0] if str(err) else ''})") from None
+            _probe_scheduler(config.scheduler)
+            client = Client(config.scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
             try:
                 workers = sum(client.nthreads().values())
+                if not workers:
+                    print(f"scheduler {config.scheduler}: no workers yet; the trials wait for "
+                          "them", file=sys.stderr)
                 yield client, workers
             finally:
                 client.close()
             return
         workers = min(config.workers or os.cpu_count() or 1, pending)
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=None, silence_logs=logging.ERROR,
+                               preload=[__name__])
         try:
             client = Client(cluster, set_as_default=False)
             try:
@@ -276,6 +277,37 @@ def _client(config: RunnerConfig, pending: int) -> Iterator[tuple[object, int]]:
                 client.close()
         finally:
             cluster.close()
+
+
+def dask_setup(worker: object) -> None:
+    """Run by each embedded-cluster worker process as it starts (a Dask preload): Ctrl-C is
+    left to the parent, which keeps the finished trials and stops the cluster; a worker that
+    took it too would only print its own traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _probe_scheduler(address: str) -> None:
+    """Ask ``address`` who it is before a Client is made (a Client that fails to connect
+    lingers on exit), so that a wrong or dead address is one clear RunnerError in seconds."""
+    from distributed.core import rpc
+
+    async def identity() -> dict:
+        remote = rpc(address, timeout=CONNECT_TIMEOUT_S)
+        try:
+            return await remote.identity()
+        finally:
+            await remote.close_rpc()
+
+    try:
+        who = asyncio.run(asyncio.wait_for(identity(), CONNECT_TIMEOUT_S))
+    except (TimeoutError, OSError) as err:
+        raise RunnerError(f"scheduler {address}: no answer within {CONNECT_TIMEOUT_S:g} s "
+                          f"({type(err).__name__})") from None
+    except Exception as err:  # garbage from a server that is not a Dask scheduler, a bad address
+        raise RunnerError(f"scheduler {address}: not a Dask scheduler address "
+                          f"({type(err).__name__}: {str(err).splitlines()[0][:120]})") from None
+    if not isinstance(who, dict) or who.get("type") != "Scheduler":
+        raise RunnerError(f"scheduler {address}: answers, but is not a Dask scheduler")
 
 
 @contextlib.contextmanager
