@@ -466,7 +466,7 @@ def test_insect_result_survives_its_trial_file() -> None:
     assert np.array_equal(back.path.x_m, walk.trajectory.x_m[::PATH_EVERY])
 
 
-STUDY = ["-m", "cyborgsim", "study", "natural", "--insects", "6", "--minutes", "0.2",
+STUDY = ["-m", "cyborgsim", "study", "natural", "--insects", "4", "--minutes", "0.1",
          "--workers", "2", "--out"]
 
 
@@ -483,15 +483,15 @@ def test_ctrl_c_keeps_the_finished_walks_and_the_same_command_resumes(tmp_path: 
     assert run.returncode == 130, stderr
     kept = {p.name: p.stat().st_mtime_ns for p in trials.glob("insect-*.json")}
     partial = json.loads((trials.parent / "summary.json").read_text())
-    assert partial["interrupted"] and partial["insects_completed"] == len(kept) < 6
+    assert partial["interrupted"] and partial["insects_completed"] == len(kept) < 4
     assert not out.exists() and f"--out {out}" in stderr
     again = subprocess.run([sys.executable, *STUDY, str(out)], cwd=ROOT, capture_output=True,
                            text=True, timeout=120)
     assert again.returncode == 0, again.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert not summary["interrupted"] and summary["insects_completed"] == 6
+    assert not summary["interrupted"] and summary["insects_completed"] == 4
     assert summary["runner"]["trials_reused"] == len(kept)
-    assert summary["runner"]["trials_computed"] == 6 - len(kept)
+    assert summary["runner"]["trials_computed"] == 4 - len(kept)
     assert all((out / "trials" / name).stat().st_mtime_ns == t for name, t in kept.items())
     assert sorted(p.name for p in tmp_path.iterdir()) == ["natural"]
 

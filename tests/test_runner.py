@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -66,11 +68,21 @@ def test_corrupt_or_truncated_trial_file_is_recomputed_with_a_warning(tmp_path: 
     assert json.loads((tmp_path / "sq-000.json").read_text())["result"]["square"] == 0
 
 
-def test_unreachable_scheduler_is_a_clear_error_within_seconds(tmp_path: Path) -> None:
-    start = time.perf_counter()
-    with pytest.raises(RunnerError, match=r"scheduler tcp://127\.0\.0\.1:9: no answer"):
-        run_trials(square, _trials(1), tmp_path,
-                   RunnerConfig(scheduler="tcp://127.0.0.1:9", progress=False))
+@pytest.mark.parametrize("listening", [False, True])
+def test_unreachable_scheduler_is_a_clear_error_within_seconds(tmp_path: Path,
+                                                               listening: bool) -> None:
+    """Nothing at the address (refused at once), or a port that accepts and never answers
+    (a timeout, not a hang)."""
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        if listening:
+            server.listen()
+        address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
+        start = time.perf_counter()
+        with pytest.raises(RunnerError, match=f"scheduler {re.escape(address)}: "
+                           + ("no answer within 5 s" if listening else "cannot connect")):
+            run_trials(square, _trials(1), tmp_path,
+                       RunnerConfig(scheduler=address, progress=False))
     assert time.perf_counter() - start < 15.0
     assert not list(tmp_path.iterdir())
 
@@ -138,6 +150,40 @@ def test_resumable_output_keeps_trials_until_finished(tmp_path: Path) -> None:
         stage.finished = True
     assert sorted(p.name for p in tmp_path.iterdir()) == ["study"]
     assert sorted(p.name for p in out.iterdir()) == ["trials"]
+
+
+def test_two_runs_given_the_same_out_are_refused(tmp_path: Path) -> None:
+    out = tmp_path / "study"
+    with staged_output(out) as staging:
+        (staging / "summary.json").write_text("{}")
+        with pytest.raises(OutputInUseError, match="in use by another run"), \
+                staged_output(out):
+            pass
+        with pytest.raises(OutputInUseError), resumable_output(out, "study natural"):
+            pass
+        assert (staging / "summary.json").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["study"]
+
+
+SLOW_RUN = """
+import sys, time
+from pathlib import Path
+from cyborgsim.outputs import staged_output
+with staged_output(Path(sys.argv[1])) as staging:
+    print("started", flush=True)
+    time.sleep(30)
+"""
+
+
+def test_sigterm_leaves_no_partial_folder_and_no_lock(tmp_path: Path) -> None:
+    out = tmp_path / "scenario"
+    run = subprocess.Popen([sys.executable, "-c", SLOW_RUN, str(out)], cwd=ROOT,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert run.stdout.readline() == "started\n"
+    run.send_signal(signal.SIGTERM)
+    _, stderr = run.communicate(timeout=30)
+    assert run.returncode != 0 and "KeyboardInterrupt" in stderr
+    assert not list(tmp_path.iterdir())
 
 
 STUDY_IN_A_SUBPROCESS = """

@@ -28,6 +28,7 @@ import logging
 import os
 import re
 import signal
+import socket
 import sys
 import time
 import warnings
@@ -135,13 +136,11 @@ def run_trials(fn: Callable[[dict], dict], trials: Sequence[Trial], trial_dir: P
         out = TrialResults(results, False, [], skipped,
                            scheduler=config.scheduler or "local", trial_s=trial_s)
         if pending:
-            progress = _progress_bar(len(trials), len(skipped), desc, config.progress)
             try:
-                _compute(fn, pending, trial_dir, function, config, out, progress, started)
+                _compute(fn, pending, trial_dir, function, config, out,
+                         (len(trials), len(skipped), desc), started)
             except KeyboardInterrupt:
                 out.interrupted = True
-            finally:
-                progress.close()
         ordered = {t.key: out.results[t.key] for t in trials if t.key in out.results}
         out.results = ordered
         out.wall_clock_s = time.perf_counter() - started
@@ -220,10 +219,12 @@ def _call_trial(fn: Callable[[dict], dict], key: str, params: dict) -> tuple[str
 
 
 def _compute(fn: Callable[[dict], dict], pending: list[Trial], trial_dir: Path, function: str,
-             config: RunnerConfig, out: TrialResults, progress, started: float) -> None:
+             config: RunnerConfig, out: TrialResults, bar: tuple[int, int, str],
+             started: float) -> None:
     from distributed import as_completed
 
-    with _client(config, len(pending)) as (client, workers):
+    with _client(config, len(pending)) as (client, workers), _progress_bar(
+            *bar, config.progress) as progress:
         out.workers = workers
         out.cluster_start_s = time.perf_counter() - started
         futures = {client.submit(_call_trial, fn, t.key, t.params, key=f"trial-{t.key}",
@@ -289,7 +290,19 @@ def dask_setup(worker: object) -> None:
 def _probe_scheduler(address: str) -> None:
     """Ask ``address`` who it is before a Client is made (a Client that fails to connect
     lingers on exit), so that a wrong or dead address is one clear RunnerError in seconds."""
+    from distributed.comm.addressing import parse_address, parse_host_port
     from distributed.core import rpc
+
+    try:
+        scheme, location = parse_address(address)
+        if scheme in ("tcp", "tls"):  # refused at once, rather than retried until the timeout
+            socket.create_connection(parse_host_port(location), CONNECT_TIMEOUT_S).close()
+    except (TimeoutError, OSError) as err:
+        raise RunnerError(f"scheduler {address}: cannot connect ({type(err).__name__}: "
+                          f"{err})") from None
+    except (ValueError, TypeError) as err:
+        raise RunnerError(f"scheduler {address}: not a Dask scheduler address "
+                          f"({err})") from None
 
     async def identity() -> dict:
         remote = rpc(address, timeout=CONNECT_TIMEOUT_S)
@@ -303,9 +316,9 @@ def _probe_scheduler(address: str) -> None:
     except (TimeoutError, OSError) as err:
         raise RunnerError(f"scheduler {address}: no answer within {CONNECT_TIMEOUT_S:g} s "
                           f"({type(err).__name__})") from None
-    except Exception as err:  # garbage from a server that is not a Dask scheduler, a bad address
-        raise RunnerError(f"scheduler {address}: not a Dask scheduler address "
-                          f"({type(err).__name__}: {str(err).splitlines()[0][:120]})") from None
+    except Exception as err:  # a server that answers, but not in Dask's protocol
+        raise RunnerError(f"scheduler {address}: answers, but not as a Dask scheduler "
+                          f"({type(err).__name__})") from None
     if not isinstance(who, dict) or who.get("type") != "Scheduler":
         raise RunnerError(f"scheduler {address}: answers, but is not a Dask scheduler")
 
