@@ -11,6 +11,7 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -29,6 +30,17 @@ ROOT = TESTS.parent
 QUIET_2 = RunnerConfig(workers=2, progress=False)
 
 
+@pytest.fixture(scope="module")
+def shared() -> Iterator[RunnerConfig]:
+    """One real cluster of 2 worker processes for the tests that need not start their own
+    (``--scheduler``): starting one costs seconds."""
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=":0") as cluster:
+        yield RunnerConfig(scheduler=cluster.scheduler_address, progress=False)
+
+
 def square(params: dict) -> dict:
     """A trial: sleeps ``sleep_s``, returns x squared (and a NaN, which JSON must keep)."""
     time.sleep(params.get("sleep_s", 0.0))
@@ -40,30 +52,38 @@ def _trials(n: int, sleep_s: float = 0.0, offset: int = 0) -> list[Trial]:
 
 
 def test_finished_trials_are_written_and_a_rerun_reuses_them(tmp_path: Path) -> None:
-    first = run_trials(square, _trials(4), tmp_path, QUIET_2)
+    first = run_trials(square, _trials(4), tmp_path, QUIET_2)  # on an embedded LocalCluster
     assert not first.interrupted and sorted(first.recomputed) == [f"sq-{i:03d}" for i in range(4)]
     assert list(first.results) == [f"sq-{i:03d}" for i in range(4)]  # in the trials' order
     assert first.results["sq-003"]["square"] == 9 and first.workers == 2
     stored = json.loads((tmp_path / "sq-002.json").read_text())
     assert stored["params"] == {"x": 2, "sleep_s": 0.0} and stored["result"]["square"] == 4
-    assert not list(tmp_path.glob(".*.tmp")) and not (tmp_path.with_name("x.lock")).exists()
+    assert not list(tmp_path.glob(".*.tmp"))
     again = run_trials(square, _trials(4), tmp_path, QUIET_2)
     assert again.recomputed == [] and again.skipped == list(first.results)
     assert again.results == json.loads(json.dumps(first.results))  # NaN kept (nan != nan)
     assert repr(again.results) == repr(first.results)
-    changed = run_trials(square, _trials(4, offset=10), tmp_path, QUIET_2)  # other params
-    assert sorted(changed.recomputed) == sorted(first.results)
+    assert not tmp_path.with_name(tmp_path.name + ".lock").exists()
+
+
+def test_a_trial_file_of_other_params_is_recomputed(tmp_path: Path,
+                                                    shared: RunnerConfig) -> None:
+    first = run_trials(square, _trials(3), tmp_path, shared)
+    assert first.workers == 2 and first.scheduler == shared.scheduler
+    changed = run_trials(square, _trials(3, offset=10), tmp_path, shared)
+    assert sorted(changed.recomputed) == sorted(first.results) and changed.skipped == []
     assert changed.results["sq-000"]["square"] == 100
-    assert changed.summary()["trials_computed"] == 4
+    assert changed.summary()["trials_computed"] == 3
 
 
-def test_corrupt_or_truncated_trial_file_is_recomputed_with_a_warning(tmp_path: Path) -> None:
-    run_trials(square, _trials(3), tmp_path, QUIET_2)
+def test_corrupt_or_truncated_trial_file_is_recomputed_with_a_warning(
+        tmp_path: Path, shared: RunnerConfig) -> None:
+    run_trials(square, _trials(3), tmp_path, shared)
     (tmp_path / "sq-000.json").write_text('{"format": 1, "key": "sq-0')  # truncated
     (tmp_path / "sq-001.json").write_bytes(b"\xff\xfe\x00garbage")
     with pytest.warns(TrialFileWarning, match="unreadable trial file") as caught:
-        again = run_trials(square, _trials(3), tmp_path, QUIET_2)
-    assert len(caught) == 2
+        again = run_trials(square, _trials(3), tmp_path, shared)
+    assert sum(w.category is TrialFileWarning for w in caught) == 2
     assert sorted(again.recomputed) == ["sq-000", "sq-001"] and again.skipped == ["sq-002"]
     assert json.loads((tmp_path / "sq-000.json").read_text())["result"]["square"] == 0
 
@@ -87,17 +107,6 @@ def test_unreachable_scheduler_is_a_clear_error_within_seconds(tmp_path: Path,
     assert not list(tmp_path.iterdir())
 
 
-def test_an_existing_cluster_runs_the_trials(tmp_path: Path) -> None:
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster:
-        done = run_trials(square, _trials(2), tmp_path,
-                          RunnerConfig(scheduler=cluster.scheduler_address, progress=False))
-    assert done.workers == 1 and done.scheduler == cluster.scheduler_address
-    assert sorted(done.recomputed) == ["sq-000", "sq-001"]
-
-
 def test_bad_worker_count_and_keys_are_refused(tmp_path: Path) -> None:
     with pytest.raises(RunnerError, match="workers"):
         run_trials(square, _trials(1), tmp_path, RunnerConfig(workers=0))
@@ -108,15 +117,15 @@ def test_bad_worker_count_and_keys_are_refused(tmp_path: Path) -> None:
 
 
 def test_two_runs_on_one_folder_are_refused_and_a_dead_runs_lock_is_taken_over(
-        tmp_path: Path) -> None:
+        tmp_path: Path, shared: RunnerConfig) -> None:
     with OutputLock(tmp_path), pytest.raises(OutputInUseError, match=f"process {os.getpid()}"):
-        run_trials(square, _trials(1), tmp_path, QUIET_2)
+        run_trials(square, _trials(1), tmp_path, shared)
     lock_file = tmp_path.with_name(tmp_path.name + ".lock")
     assert not lock_file.exists()
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True, check=True)
     lock_file.write_text(dead.stdout)  # left by a run that was killed
-    assert run_trials(square, _trials(1), tmp_path, QUIET_2).recomputed == ["sq-000"]
+    assert run_trials(square, _trials(1), tmp_path, shared).recomputed == ["sq-000"]
     assert not lock_file.exists()
 
 
@@ -199,7 +208,7 @@ print("interrupted" if done.interrupted else "finished", len(done.results), flus
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_killing_a_study_half_way_and_rerunning_recomputes_no_finished_trial(
-        tmp_path: Path, signum: int) -> None:
+        tmp_path: Path, signum: int, shared: RunnerConfig) -> None:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), str(ROOT)])}
     run = subprocess.Popen([sys.executable, "-c", STUDY_IN_A_SUBPROCESS, str(tmp_path)],
                            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -213,7 +222,7 @@ def test_killing_a_study_half_way_and_rerunning_recomputes_no_finished_trial(
     kept = {p.stem: p.stat().st_mtime_ns for p in tmp_path.glob("sq-*.json")}
     assert stdout.split() == ["interrupted", str(len(kept))]
     assert 3 <= len(kept) < 12 and not list(tmp_path.glob(".*.tmp"))
-    again = run_trials(square, _trials(12, sleep_s=0.6), tmp_path, QUIET_2)
+    again = run_trials(square, _trials(12, sleep_s=0.6), tmp_path, shared)
     assert not again.interrupted and set(again.skipped) == set(kept)
     assert set(again.recomputed) == {f"sq-{i:03d}" for i in range(12)} - set(kept)
     assert all((tmp_path / f"{k}.json").stat().st_mtime_ns == t for k, t in kept.items())

@@ -31,6 +31,7 @@ import signal
 import socket
 import sys
 import time
+import uuid
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -227,8 +228,10 @@ def _compute(fn: Callable[[dict], dict], pending: list[Trial], trial_dir: Path, 
             *bar, config.progress) as progress:
         out.workers = workers
         out.cluster_start_s = time.perf_counter() - started
-        futures = {client.submit(_call_trial, fn, t.key, t.params, key=f"trial-{t.key}",
-                                 pure=False): t for t in pending}
+        # Unique task keys: a shared scheduler must never take another run's trial for ours.
+        run_id = uuid.uuid4().hex
+        futures = {client.submit(_call_trial, fn, t.key, t.params, key=f"{t.key}-{run_id}"): t
+                   for t in pending}
         try:
             for future in as_completed(futures, loop=client.loop):
                 trial = futures[future]
@@ -266,7 +269,7 @@ def _client(config: RunnerConfig, pending: int) -> Iterator[tuple[object, int]]:
             finally:
                 client.close()
             return
-        workers = min(config.workers or os.cpu_count() or 1, pending)
+        workers = min(config.workers or len(os.sched_getaffinity(0)), pending)
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.ERROR,
                                preload=[__name__])
@@ -331,7 +334,11 @@ def _quiet_dask() -> Iterator[None]:
     for lg in loggers:
         lg.setLevel(logging.ERROR)
     try:
-        yield
+        with warnings.catch_warnings():
+            # The scheduler's HTTP server (no dashboard) moves off a busy port by itself.
+            warnings.filterwarnings("ignore", message="Port .* is already in use",
+                                    category=UserWarning)
+            yield
     finally:
         for lg, level in zip(loggers, levels, strict=True):
             lg.setLevel(level)
