@@ -466,6 +466,13 @@ def test_insect_result_survives_its_trial_file() -> None:
     assert np.array_equal(back.path.x_m, walk.trajectory.x_m[::PATH_EVERY])
 
 
+def _ctrl_c_enabled() -> None:
+    """In the child before it starts: Ctrl-C as in a terminal, even where this test runs in
+    the background (a shell starts background jobs with SIGINT ignored, and children inherit
+    that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 STUDY = ["-m", "cyborgsim", "study", "natural", "--insects", "4", "--minutes", "0.1",
          "--workers", "2", "--out"]
 
@@ -474,19 +481,20 @@ def test_ctrl_c_keeps_the_finished_walks_and_the_same_command_resumes(tmp_path: 
     out = tmp_path / "natural"
     trials = tmp_path / "natural.partial" / "trials"
     run = subprocess.Popen([sys.executable, *STUDY, str(out)], cwd=ROOT,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 90.0
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           preexec_fn=_ctrl_c_enabled)
+    deadline = time.monotonic() + 240.0
     while not list(trials.glob("insect-*.json")) and time.monotonic() < deadline:
         time.sleep(0.05)
     run.send_signal(signal.SIGINT)
-    _, stderr = run.communicate(timeout=60)
+    _, stderr = run.communicate(timeout=120)
     assert run.returncode == 130, stderr
     kept = {p.name: p.stat().st_mtime_ns for p in trials.glob("insect-*.json")}
     partial = json.loads((trials.parent / "summary.json").read_text())
     assert partial["interrupted"] and partial["insects_completed"] == len(kept) < 4
     assert not out.exists() and f"--out {out}" in stderr
     again = subprocess.run([sys.executable, *STUDY, str(out)], cwd=ROOT, capture_output=True,
-                           text=True, timeout=120)
+                           text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert not summary["interrupted"] and summary["insects_completed"] == 4

@@ -195,6 +195,13 @@ def test_sigterm_leaves_no_partial_folder_and_no_lock(tmp_path: Path) -> None:
     assert not list(tmp_path.iterdir())
 
 
+def _ctrl_c_enabled() -> None:
+    """In the child before it starts: Ctrl-C as in a terminal, even where this test runs in
+    the background (a shell starts background jobs with SIGINT ignored, and children inherit
+    that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 STUDY_IN_A_SUBPROCESS = """
 import sys
 from pathlib import Path
@@ -212,7 +219,7 @@ def test_killing_a_study_half_way_and_rerunning_recomputes_no_finished_trial(
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), str(ROOT)])}
     run = subprocess.Popen([sys.executable, "-c", STUDY_IN_A_SUBPROCESS, str(tmp_path)],
                            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                           text=True)
+                           text=True, preexec_fn=_ctrl_c_enabled)
     deadline = time.monotonic() + 60.0
     while len(list(tmp_path.glob("sq-*.json"))) < 3 and time.monotonic() < deadline:
         time.sleep(0.05)

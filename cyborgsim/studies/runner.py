@@ -13,6 +13,10 @@ study loses only the trials under way: Ctrl-C or SIGTERM stops the run, keeps wh
 returns ``interrupted=True``. Two runs writing to one trial folder at once are refused (the
 folder's lock, ``cyborgsim.outputs.OutputLock``).
 
+Worker processes are started by ``spawn``: a script that calls ``run_trials`` must do so under
+``if __name__ == "__main__":`` (``python -m cyborgsim`` does). They ignore Ctrl-C, which the
+calling process handles.
+
 Trial files are Python's JSON, which keeps NaN and infinities (as ``NaN``, ``Infinity``), so a
 result read back from its file equals the one just computed; results are always handed back
 as read from JSON, whether computed now or earlier.
