@@ -411,8 +411,8 @@ def test_study_writes_measured_and_specified_per_parameter(tmp_path: Path) -> No
     assert summary["real_time_factor"] > 1.0 and not summary["interrupted"]
     assert (tmp_path / "path.png").stat().st_size > 0
     assert (tmp_path / "distributions.png").stat().st_size > 0
-    assert sorted(p.name for p in (tmp_path / "trials").iterdir()) == ["insect-000.json",
-                                                                       "insect-001.json"]
+    assert sorted(p.name for p in (tmp_path / "trials").iterdir()) == [
+        "_runs.json", "insect-000.json", "insect-001.json"]
     assert summary["runner"]["workers"] == 1
 
 

@@ -64,6 +64,9 @@ def test_finished_trials_are_written_and_a_rerun_reuses_them(tmp_path: Path) -> 
     assert again.results == json.loads(json.dumps(first.results))  # NaN kept (nan != nan)
     assert repr(again.results) == repr(first.results)
     assert not tmp_path.with_name(tmp_path.name + ".lock").exists()
+    runs = json.loads((tmp_path / "_runs.json").read_text())["runs"]  # the rerun computed none
+    assert [(r["workers"], r["trials_computed"], r["trials_reused"]) for r in runs] == [(2, 4, 0)]
+    assert runs[0]["wall_clock_s"] == pytest.approx(first.wall_clock_s)
 
 
 def test_a_trial_file_of_other_params_is_recomputed(tmp_path: Path,

@@ -6,12 +6,14 @@ processes: by default on an embedded ``LocalCluster`` (``workers`` processes, on
 or on an existing cluster (``scheduler``: its address, e.g. ``tcp://10.0.0.5:8786``).
 
 Each finished trial is written at once and atomically (a temporary file, then ``os.replace``) to
-``trial_dir/<key>.json``, with the trial function's name and the parameters it ran with. A rerun
-reuses a trial file only when both match; one made with other parameters, or one that cannot be
-read (corrupt, truncated), is computed again (the latter with a warning). So an interrupted
-study loses only the trials under way: Ctrl-C or SIGTERM stops the run, keeps what finished and
-returns ``interrupted=True``. Two runs writing to one trial folder at once are refused (the
-folder's lock, ``cyborgsim.outputs.OutputLock``).
+``trial_dir/<key>.json``, with the trial function's name and the parameters it ran with. A
+rerun reuses a trial file only when both match; one made with other parameters, or one that
+cannot be read (corrupt, truncated), is computed again (the latter with a warning). So an
+interrupted study loses only the trials under way: Ctrl-C or SIGTERM stops the run, keeps what
+finished and returns ``interrupted=True``. Two runs writing to one trial folder at once are
+refused (the folder's lock, ``cyborgsim.outputs.OutputLock``). Each run that computed trials
+adds its ``TrialResults.summary()`` (workers, trials computed and reused, wall-clock time) to
+``trial_dir/_runs.json``.
 
 Worker processes are started by ``spawn``: a script that calls ``run_trials`` must do so under
 ``if __name__ == "__main__":`` (``python -m cyborgsim`` does). They ignore Ctrl-C, which the
@@ -27,6 +29,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import dataclasses
+import datetime
 import json
 import logging
 import os
@@ -46,6 +49,7 @@ from cyborgsim.schema import ScenarioError
 CONNECT_TIMEOUT_S = 5.0  # an existing scheduler that does not answer within this is an error
 TRIAL_FILE_FORMAT = 1
 KEY_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+RUN_LOG = "_runs.json"  # beside the trial files (no key starts with "_"): one entry per run
 
 
 class RunnerError(ScenarioError):
@@ -149,6 +153,8 @@ def run_trials(fn: Callable[[dict], dict], trials: Sequence[Trial], trial_dir: P
         ordered = {t.key: out.results[t.key] for t in trials if t.key in out.results}
         out.results = ordered
         out.wall_clock_s = time.perf_counter() - started
+        if out.recomputed:
+            _log_run(trial_dir / RUN_LOG, out, desc)
         return out
 
 
@@ -206,6 +212,21 @@ def _write_trial(path: Path, text: str) -> None:
     finally:
         with contextlib.suppress(FileNotFoundError):
             temp.unlink()
+
+
+def _log_run(path: Path, out: TrialResults, desc: str) -> None:
+    """Append this run's ``TrialResults.summary()`` (with its UTC start) to the folder's run
+    log, so that every run of a study, resumed ones too, says how many trials it computed
+    with how many workers in what time, whatever the study's own summary holds."""
+    try:
+        runs = json.loads(path.read_text())["runs"]
+    except (OSError, ValueError, KeyError, TypeError):
+        runs = []
+    finished = datetime.datetime.now(datetime.UTC)
+    start = finished - datetime.timedelta(seconds=out.wall_clock_s)
+    runs.append({"desc": desc, "started_utc": start.isoformat(timespec="seconds"),
+                 **out.summary()})
+    _write_trial(path, json.dumps({"runs": runs}, indent=1))
 
 
 def _call_trial(fn: Callable[[dict], dict], key: str, params: dict) -> tuple[str, float]:
