@@ -370,8 +370,10 @@ def _quiet_dask() -> Iterator[None]:
 
 
 def _progress_bar(total: int, done: int, desc: str, enabled: bool):
-    """Trials done of ``total`` with the time left, on stderr."""
+    """Trials done of ``total`` with the time left, on stderr (into a log file, not a
+    terminal: a line every 30 s at most)."""
     from tqdm import tqdm
 
     return tqdm(total=total, initial=done, desc=desc, unit="trial", file=sys.stderr,
-                disable=not enabled, dynamic_ncols=True, smoothing=0.1)
+                disable=not enabled, dynamic_ncols=True, smoothing=0.1,
+                mininterval=0.1 if sys.stderr.isatty() else 30.0)
