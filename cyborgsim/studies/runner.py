@@ -197,8 +197,9 @@ def _read_trial(path: Path, function: str,
         if not isinstance(result, dict):
             raise ValueError("result is not an object")
     except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError, AttributeError) as err:
-        warnings.warn(f"{path}: unreadable trial file ({type(err).__name__}: {err}); "
-                      "computing it again", TrialFileWarning, stacklevel=3)
+        # Shown as "<trial file>:0: TrialFileWarning: ..." (line 0: no source line shown).
+        warnings.warn_explicit(f"unreadable trial file ({type(err).__name__}: {err}); "
+                               "computing it again", TrialFileWarning, str(path), 0)
         return None
     return result, seconds
 
