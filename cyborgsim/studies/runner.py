@@ -125,37 +125,40 @@ def run_trials(fn: Callable[[dict], dict], trials: Sequence[Trial], trial_dir: P
     trial_dir.mkdir(parents=True, exist_ok=True)
     function = f"{fn.__module__}.{fn.__qualname__}"
     with OutputLock(trial_dir), sigterm_as_interrupt():
-        results: dict[str, dict] = {}
-        trial_s: dict[str, float] = {}
-        pending: list[Trial] = []
-        stale = 0
-        for trial in trials:
-            found = _read_trial(trial_dir / f"{trial.key}.json", function, trial.params)
-            if found is None:
-                pending.append(trial)
-            elif found == "stale":
-                stale += 1
-                pending.append(trial)
-            else:
-                results[trial.key], trial_s[trial.key] = found
-        if stale:
-            print(f"{trial_dir}: {stale} trial file(s) were made with other parameters; "
-                  "computing them again", file=sys.stderr)
-        skipped = [t.key for t in trials if t.key in results]
-        out = TrialResults(results, False, [], skipped,
-                           scheduler=config.scheduler or "local", trial_s=trial_s)
-        if pending:
-            try:
+        out = TrialResults({}, False, [], [], scheduler=config.scheduler or "local")
+        try:
+            pending = _reuse_finished(trials, trial_dir, function, out)
+            if pending:
                 _compute(fn, pending, trial_dir, function, config, out,
-                         (len(trials), len(skipped), desc), started)
-            except KeyboardInterrupt:
-                out.interrupted = True
+                         (len(trials), len(out.skipped), desc), started)
+        except KeyboardInterrupt:
+            out.interrupted = True
         ordered = {t.key: out.results[t.key] for t in trials if t.key in out.results}
         out.results = ordered
         out.wall_clock_s = time.perf_counter() - started
         if out.recomputed:
             _log_run(trial_dir / RUN_LOG, out, desc)
         return out
+
+
+def _reuse_finished(trials: Sequence[Trial], trial_dir: Path, function: str,
+                    out: TrialResults) -> list[Trial]:
+    """Put the trials with a valid file into ``out`` (results, trial_s, skipped); the others,
+    to compute."""
+    pending: list[Trial] = []
+    stale = 0
+    for trial in trials:
+        found = _read_trial(trial_dir / f"{trial.key}.json", function, trial.params)
+        if found is None or found == "stale":
+            stale += found == "stale"
+            pending.append(trial)
+        else:
+            out.results[trial.key], out.trial_s[trial.key] = found
+            out.skipped.append(trial.key)
+    if stale:
+        print(f"{trial_dir}: {stale} trial file(s) were made with other parameters; "
+              "computing them again", file=sys.stderr)
+    return pending
 
 
 def _check(trials: Sequence[Trial], config: RunnerConfig) -> None:
