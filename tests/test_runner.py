@@ -47,6 +47,15 @@ def square(params: dict) -> dict:
     return {"x": params["x"], "square": params["x"] ** 2, "nan": float("nan")}
 
 
+def fails_on_one(params: dict) -> dict:
+    """A trial that raises for x = 1 (after the others had time to finish) and returns what
+    JSON cannot hold for x = 2."""
+    if params["x"] == 1:
+        time.sleep(1.0)
+        raise ValueError("trial one fails")
+    return {"x": {params["x"]}} if params["x"] == 2 else {"x": params["x"]}
+
+
 def _trials(n: int, sleep_s: float = 0.0, offset: int = 0) -> list[Trial]:
     return [Trial(f"sq-{i:03d}", {"x": i + offset, "sleep_s": sleep_s}) for i in range(n)]
 
@@ -89,6 +98,17 @@ def test_corrupt_or_truncated_trial_file_is_recomputed_with_a_warning(
     assert sum(w.category is TrialFileWarning for w in caught) == 2
     assert sorted(again.recomputed) == ["sq-000", "sq-001"] and again.skipped == ["sq-002"]
     assert json.loads((tmp_path / "sq-000.json").read_text())["result"]["square"] == 0
+
+
+def test_a_failing_trial_stops_the_run_and_keeps_the_finished_ones(
+        tmp_path: Path, shared: RunnerConfig) -> None:
+    with pytest.raises(ValueError, match="trial one fails"):
+        run_trials(fails_on_one, [Trial("t0", {"x": 0}), Trial("t1", {"x": 1})], tmp_path,
+                   shared)
+    assert json.loads((tmp_path / "t0.json").read_text())["result"] == {"x": 0}
+    with pytest.raises(TypeError, match="trial t2: result is not JSON-serialisable"):
+        run_trials(fails_on_one, [Trial("t2", {"x": 2})], tmp_path, shared)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t0.json"]  # no temporary files
 
 
 @pytest.mark.parametrize("listening", [False, True])

@@ -103,7 +103,6 @@ CLEAR_AHEAD_M = 0.25
 MIN_PRECISE_N = 30
 
 
-
 @dataclasses.dataclass(frozen=True)
 class Trajectory:
     """True thorax pose at a fixed rate: time (s), position (m), unwrapped yaw (rad)."""
