@@ -96,11 +96,12 @@ def sigterm_as_interrupt() -> Iterator[None]:
             or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL):
         yield
         return
-    signal.signal(signal.SIGTERM, _raise_interrupt)
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        if signal.getsignal(signal.SIGTERM) is _raise_interrupt:  # not replaced meanwhile
+            signal.signal(signal.SIGTERM, previous)
 
 
 def _check_out_dir(out_dir: Path) -> None:
