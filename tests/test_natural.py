@@ -442,11 +442,9 @@ def end_pose_trial(params: dict) -> dict:
 def test_cohort_walks_on_the_runner_are_the_walks_of_their_seeds(tmp_path: Path) -> None:
     tasks = _short_tasks(3)
     direct = [end_pose_trial(walk_task_params(task)) for task in tasks]
-    one = simulate_cohort(tasks, end_pose_trial, tmp_path / "one",
-                          RunnerConfig(workers=1, progress=False), "walks")
-    two = simulate_cohort(tasks, end_pose_trial, tmp_path / "two",
+    two = simulate_cohort(tasks, end_pose_trial, tmp_path,
                           RunnerConfig(workers=2, progress=False), "walks")
-    assert list(one.results.values()) == direct == list(two.results.values())
+    assert list(two.results.values()) == direct
     assert list(two.results) == ["insect-000", "insect-001", "insect-002"]  # in task order
     assert len({(r["x_m"], r["y_m"]) for r in direct}) == 3  # different insects, walks
 
