@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from cyborgsim.constants import REPO_ROOT
+from cyborgsim.interrupts import signals_deferred
 
 
 def default_out_dir(kind: str) -> Path:
@@ -39,9 +40,10 @@ def staged_output(out_dir: Path) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
-    if out_dir.exists():
-        out_dir.rmdir()
-    staging.rename(out_dir)
+    with signals_deferred():  # a signal now would lose a finished output
+        if out_dir.exists():
+            out_dir.rmdir()
+        staging.rename(out_dir)
 
 
 def _jsonable(value):

@@ -14,6 +14,7 @@ import numpy as np
 
 from controllers.waypoints import WaypointFollower
 from cyborgsim.insect import save_profiles
+from cyborgsim.interrupts import signals_deferred
 from cyborgsim.outputs import staged_output, write_csv, write_json
 from cyborgsim.scenario import Scenario
 from cyborgsim.simulation import Simulation
@@ -55,57 +56,66 @@ def run_scenario(scenario: Scenario, out_dir: Path) -> dict:
         except KeyboardInterrupt:
             interrupted = True
         wall_s = time.perf_counter() - wall_start
-        insects = []
-        for i, placement in enumerate(scenario.placements()):
-            table = rows[i][:recorded + 1]
-            name = placement.name
-            write_csv(staging / f"trajectory_{name}.csv" if sim.n_insects > 1
-                      else staging / "trajectory.csv", TRAJECTORY_COLUMNS, table)
-            rig = sim.rigs[i]
-            entry = {"name": name, "profile": sim.profiles[i].name, **_path_metrics(table)}
-            if rig.brain is not None:
-                entry["stimuli_delivered"] = rig.delivered
-                entry["stimuli_rejected"] = [f"{t:.2f} s: {m}" for t, m in
-                                             rig.brain.responder.log]
-            if isinstance(rig.controller, WaypointFollower):
-                entry["waypoints_m"] = rig.controller.waypoints_m
-                entry["waypoints_reached"] = rig.controller.index
-                entry["arrival_times_s"] = rig.controller.arrival_times_s
-            insects.append(entry)
-        summary = {
-            "scenario": scenario.name,
-            "scenario_file": str(scenario.path),
-            "seed": scenario.seed,
-            "duration_s": recorded * sim.world.control_timestep_s,
-            "requested_duration_s": scenario.duration_s,
-            "interrupted": interrupted,
-            "physics_timestep_s": sim.world.physics_timestep_s,
-            "control_timestep_s": sim.world.control_timestep_s,
-            "wall_clock_s": wall_s,
-            "real_time_factor": recorded * sim.world.control_timestep_s / wall_s
-            if wall_s > 0 else None,
-            "imu_flag_count": flags,
-            "insects": insects,
-        }
-        save_profiles(staging / "profiles.json", sim.profiles)
-        for i, rig in enumerate(sim.rigs):
-            if not rig.frames:
-                continue
-            suffix = f"_{scenario.placements()[i].name}" if sim.n_insects > 1 else ""
-            times = [t for t, _ in rig.frames]
-            frames = np.stack([f for _, f in rig.frames])
-            np.savez_compressed(staging / f"thermal_frames{suffix}.npz", frames_c=frames,
-                                times_s=np.array(times))
-            summary["insects"][i]["thermal_frames"] = len(times)
-            summary["insects"][i]["thermal_backend"] = rig.camera.backend_name
-            if scenario.data["outputs"]["video"]:
-                render_thermal_mosaic(list(frames), times, staging,
-                                      stem=f"thermal_view{suffix}")
-        write_json(staging / "summary.json", summary)
-        if scenario.data["outputs"]["plot"]:
-            plot_paths(staging / "path.png", scenario, [r[:recorded + 1] for r in rows],
-                       [r.controller.waypoints_m if isinstance(r.controller, WaypointFollower)
-                        else [] for r in sim.rigs])
+        with signals_deferred():  # a second signal cannot break the write
+            summary = _write_outputs(scenario, sim, rows, recorded, interrupted, wall_s, flags,
+                                     staging)
+    return summary
+
+
+def _write_outputs(scenario: Scenario, sim: Simulation, rows: list[np.ndarray], recorded: int,
+                   interrupted: bool, wall_s: float, flags: int, staging: Path) -> dict:
+    """Write the trajectories, summary, profiles, thermal frames and plot of a run."""
+    insects = []
+    for i, placement in enumerate(scenario.placements()):
+        table = rows[i][:recorded + 1]
+        name = placement.name
+        write_csv(staging / f"trajectory_{name}.csv" if sim.n_insects > 1
+                  else staging / "trajectory.csv", TRAJECTORY_COLUMNS, table)
+        rig = sim.rigs[i]
+        entry = {"name": name, "profile": sim.profiles[i].name, **_path_metrics(table)}
+        if rig.brain is not None:
+            entry["stimuli_delivered"] = rig.delivered
+            entry["stimuli_rejected"] = [f"{t:.2f} s: {m}" for t, m in
+                                         rig.brain.responder.log]
+        if isinstance(rig.controller, WaypointFollower):
+            entry["waypoints_m"] = rig.controller.waypoints_m
+            entry["waypoints_reached"] = rig.controller.index
+            entry["arrival_times_s"] = rig.controller.arrival_times_s
+        insects.append(entry)
+    summary = {
+        "scenario": scenario.name,
+        "scenario_file": str(scenario.path),
+        "seed": scenario.seed,
+        "duration_s": recorded * sim.world.control_timestep_s,
+        "requested_duration_s": scenario.duration_s,
+        "interrupted": interrupted,
+        "physics_timestep_s": sim.world.physics_timestep_s,
+        "control_timestep_s": sim.world.control_timestep_s,
+        "wall_clock_s": wall_s,
+        "real_time_factor": recorded * sim.world.control_timestep_s / wall_s
+        if wall_s > 0 else None,
+        "imu_flag_count": flags,
+        "insects": insects,
+    }
+    save_profiles(staging / "profiles.json", sim.profiles)
+    for i, rig in enumerate(sim.rigs):
+        if not rig.frames:
+            continue
+        suffix = f"_{scenario.placements()[i].name}" if sim.n_insects > 1 else ""
+        times = [t for t, _ in rig.frames]
+        frames = np.stack([f for _, f in rig.frames])
+        np.savez_compressed(staging / f"thermal_frames{suffix}.npz", frames_c=frames,
+                            times_s=np.array(times))
+        summary["insects"][i]["thermal_frames"] = len(times)
+        summary["insects"][i]["thermal_backend"] = rig.camera.backend_name
+        if scenario.data["outputs"]["video"]:
+            render_thermal_mosaic(list(frames), times, staging,
+                                  stem=f"thermal_view{suffix}")
+    write_json(staging / "summary.json", summary)
+    if scenario.data["outputs"]["plot"]:
+        plot_paths(staging / "path.png", scenario, [r[:recorded + 1] for r in rows],
+                   [r.controller.waypoints_m if isinstance(r.controller, WaypointFollower)
+                    else [] for r in sim.rigs])
     return summary
 
 

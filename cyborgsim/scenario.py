@@ -22,6 +22,7 @@ from cyborgsim.cpg import (
     CpgInput,
 )
 from cyborgsim.insect import InsectProfile, cohort, load_profiles
+from cyborgsim.placement import check_placements, check_thermal_clearance
 from cyborgsim.schema import Field, ScenarioError, Section, checked, validate
 from cyborgsim.thermal.objects import THERMAL_OBJECT_KINDS, add_thermal_object, validate_placement
 from cyborgsim.thermal.scene import ThermalScene
@@ -153,6 +154,7 @@ class Scenario:
         sx, sy = self.data["arena"]["size_m"]
         bounds = ((-sx / 2, sx / 2), (-sy / 2, sy / 2))
         solids = {g.name: thermal_box_of(g) for g in arena.walls + arena.boxes}
+        objects = []
         for i, o in enumerate(self.data["objects"]):
             key = f"objects[{i}]"
             obj = checked(where, key, lambda o=o: add_thermal_object(
@@ -160,6 +162,8 @@ class Scenario:
                 math.radians(o["yaw_deg"]), **o["params"]))
             checked(where, key, lambda obj=obj: validate_placement(obj, bounds, solids))
             checked(where, key, lambda obj=obj: scene.add(obj))
+            objects.append(obj)
+        check_thermal_clearance(self.path, self.data, objects)
         return scene
 
     def placements(self) -> list[InsectPlacement]:
@@ -231,4 +235,5 @@ def load(name_or_path: str, schema: Section = SCHEMA) -> Scenario:
     names = [i["name"] for i in data["insects"]]
     if len(set(names)) != len(names):
         raise ScenarioError(f"{path}: key 'insects[].name': names must be unique, got {names}")
+    check_placements(path, data)
     return Scenario(path, data)

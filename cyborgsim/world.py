@@ -14,6 +14,8 @@ the same trajectory.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import itertools
 import math
 
 import mujoco
@@ -25,6 +27,7 @@ from cyborgsim.constants import CONTROL_TIMESTEP_S
 from cyborgsim.cpg import STAND, CpgInput, CpgParams, TripodCpg
 from cyborgsim.entities import DEFAULT_BACKPACK_MASS_KG, DEFAULT_FOOT_FRICTION, Cockroach
 from cyborgsim.locomotion import BodyState
+from cyborgsim.thermal.objects import Box as ThermalBox
 
 
 @dataclasses.dataclass(frozen=True)
@@ -244,3 +247,51 @@ class PhysicsWorld:
             # Sensors are evaluated inside mj_step for the state it started from.
             for i, a, b in spans:
                 block[i, k] = sensordata[a:b]
+
+
+@dataclasses.dataclass(frozen=True)
+class Footprint:
+    """The horizontal extent of an insect standing in its home posture, in its body frame
+    (x forward, y left, origin at the thorax, m), and its height above the ground (m)."""
+
+    x_min_m: float
+    x_max_m: float
+    y_min_m: float
+    y_max_m: float
+    height_m: float
+
+    @property
+    def length_m(self) -> float:
+        """The largest horizontal extent (m): the room it needs to turn around."""
+        return math.hypot(max(-self.x_min_m, self.x_max_m), max(-self.y_min_m, self.y_max_m)) * 2
+
+    def box_at(self, x_m: float, y_m: float, yaw_deg: float, ground_m: float = 0.0
+               ) -> ThermalBox:
+        """The footprint placed at (x, y) and turned by yaw, as an upright box in the world."""
+        yaw = math.radians(yaw_deg)
+        cx, cy = (self.x_min_m + self.x_max_m) / 2, (self.y_min_m + self.y_max_m) / 2
+        c, s = math.cos(yaw), math.sin(yaw)
+        return ThermalBox(
+            center_m=(x_m + c * cx - s * cy, y_m + s * cx + c * cy, ground_m + self.height_m / 2),
+            half_size_m=((self.x_max_m - self.x_min_m) / 2, (self.y_max_m - self.y_min_m) / 2,
+                         self.height_m / 2),
+            yaw_rad=yaw)
+
+
+@functools.cache
+def insect_footprint() -> Footprint:
+    """The insect's footprint measured on the compiled model: every geom's bounding box
+    (legs included) in the home posture of ``PhysicsWorld.reset`` at yaw 0."""
+    world = PhysicsWorld(InsectArena(size_m=(1.0, 1.0), wall_height_m=0.0),
+                         [InsectPlacement()])
+    m, d = world.model, world.data
+    root = m.body_rootid[world.handles[0].root_body_id]
+    geoms = [g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == root]
+    signs = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))
+    corners = np.concatenate([
+        d.geom_xpos[g] + (m.geom_aabb[g, :3] + signs * m.geom_aabb[g, 3:])
+        @ d.geom_xmat[g].reshape(3, 3).T for g in geoms])
+    origin = world.position_m(0)
+    lo, hi = corners.min(axis=0) - origin, corners.max(axis=0) - origin
+    return Footprint(float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]),
+                     float(hi[2] - lo[2]))

@@ -27,6 +27,7 @@ from scipy import stats
 
 from cyborgsim.arenas import InsectArena
 from cyborgsim.cpg import CpgInput
+from cyborgsim.interrupts import signals_deferred
 from cyborgsim.outputs import write_json
 from cyborgsim.signals import (
     dominant_frequency_hz,
@@ -84,11 +85,27 @@ def walk_at(step_frequency_hz: float, duration_s: float = 20.0, settle_s: float 
 
 def run_gait_study(out_dir: Path, frequencies_hz: tuple[float, ...] = DEFAULT_FREQUENCIES_HZ,
                    duration_s: float = 20.0) -> dict:
-    runs = [walk_at(f, duration_s) for f in frequencies_hz]
+    """Walk at each frequency; write summary.json and gait.png. Ctrl-C or SIGTERM stops it:
+    the finished frequencies are kept and the summary says ``"interrupted": true``."""
+    runs: list[GaitRun] = []
+    interrupted = False
+    try:
+        for f in frequencies_hz:
+            runs.append(walk_at(f, duration_s))
+    except KeyboardInterrupt:
+        interrupted = True
+    with signals_deferred():
+        return _write(out_dir, runs, duration_s, interrupted)
+
+
+def _write(out_dir: Path, runs: list[GaitRun], duration_s: float, interrupted: bool) -> dict:
     speeds = np.array([r.mean_speed_mps for r in runs])
     variances = np.array([r.accel_variance_m2ps4 for r in runs])
     peak_errors = [abs(r.dominant_frequency_hz - r.step_frequency_hz) for r in runs]
+    enough = len(runs) >= 2  # a rank correlation needs two frequencies
     summary = {
+        "interrupted": interrupted,
+        "frequencies_done": len(runs),
         "protocol": {
             "duration_s": duration_s, "settle_s": 2.0,
             "signal": "IMU-site linear acceleration, world frame, gravity excluded; "
@@ -111,14 +128,16 @@ def run_gait_study(out_dir: Path, frequencies_hz: tuple[float, ...] = DEFAULT_FR
                                            "z": r.axis_psd_peak_frequency_hz[2]},
             "straightness": r.straightness,
         } for r in runs],
-        "spearman_var_speed": float(stats.spearmanr(variances, speeds).statistic),
-        "max_peak_error_hz": float(max(peak_errors)),
+        "spearman_var_speed": float(stats.spearmanr(variances, speeds).statistic)
+        if enough else None,
+        "max_peak_error_hz": float(max(peak_errors)) if runs else None,
         "max_psd_peak_error_hz": float(max(abs(r.psd_peak_frequency_hz - r.step_frequency_hz)
-                                           for r in runs)),
-        "speed_range_mps": [float(speeds.min()), float(speeds.max())],
+                                           for r in runs)) if runs else None,
+        "speed_range_mps": [float(speeds.min()), float(speeds.max())] if runs else None,
     }
     write_json(out_dir / "summary.json", summary)
-    _plot(out_dir, runs)
+    if runs:
+        _plot(out_dir, runs)
     return summary
 
 

@@ -14,6 +14,7 @@ All speeds come from the true thorax motion of the physics model.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import matplotlib
@@ -33,6 +34,7 @@ from cyborgsim.insect import (
     cohort,
     save_profiles,
 )
+from cyborgsim.interrupts import signals_deferred
 from cyborgsim.outputs import write_json
 from cyborgsim.world import InsectPlacement, PhysicsWorld
 
@@ -81,7 +83,7 @@ def run_trial(world: PhysicsWorld, brain: InsectBrain, channel: Channel,
 
 def _stats(values: list[float], spec_mean: float, spec_sd: float) -> dict:
     a = np.asarray(values)
-    mean, sd = float(a.mean()), float(a.std(ddof=1)) if len(a) > 1 else 0.0
+    mean, sd = _mean(values), float(a.std(ddof=1)) if len(a) > 1 else 0.0
     return {"mean": mean, "sd": sd, "specified_mean": spec_mean, "specified_sd": spec_sd,
             "mean_within_15pct": abs(mean - spec_mean) <= 0.15 * spec_mean,
             "sd_within_15pct_of_mean": abs(sd - spec_sd) <= 0.15 * spec_mean, "n": len(a)}
@@ -89,32 +91,51 @@ def _stats(values: list[float], spec_mean: float, spec_sd: float) -> dict:
 
 def run_response_study(out_dir: Path, n_insects: int = 4, trials: int = 20,
                        seed: int = 0, profiles: list[InsectProfile] | None = None) -> dict:
+    """Run the trials; write summary.json, profiles.json and response.png. Ctrl-C or SIGTERM
+    stops it: the finished trials are kept and the summary says ``"interrupted": true``."""
     profiles = profiles or cohort(n_insects, seed)
-    rows = []
-    for k, profile in enumerate(profiles):
-        world = PhysicsWorld(InsectArena(size_m=(3.0, 3.0)),
-                             [InsectPlacement(name=profile.name)])
-        rng = np.random.default_rng(np.random.SeedSequence([seed, k, 0x5E5]))
-        brain = InsectBrain(profile, SteadyWalk(profile.natural_speed_mps), rng)
-        order = [kind for _ in range(trials) for kind in KINDS]
-        for trial, channel in enumerate(order):
-            natural = max(0.005, rng.normal(profile.natural_speed_mps,
-                                            profile.natural_speed_trial_sd_mps))
-            row = run_trial(world, brain, channel, natural, REST_BETWEEN_TRIALS_S)
-            rows.append({"insect": profile.name, "trial": trial // len(KINDS), **row})
+    rows: list[dict] = []
+    interrupted = False
+    try:
+        for k, profile in enumerate(profiles):
+            world = PhysicsWorld(InsectArena(size_m=(3.0, 3.0)),
+                                 [InsectPlacement(name=profile.name)])
+            rng = np.random.default_rng(np.random.SeedSequence([seed, k, 0x5E5]))
+            brain = InsectBrain(profile, SteadyWalk(profile.natural_speed_mps), rng)
+            order = [kind for _ in range(trials) for kind in KINDS]
+            for trial, channel in enumerate(order):
+                natural = max(0.005, rng.normal(profile.natural_speed_mps,
+                                                profile.natural_speed_trial_sd_mps))
+                row = run_trial(world, brain, channel, natural, REST_BETWEEN_TRIALS_S)
+                rows.append({"insect": profile.name, "trial": trial // len(KINDS), **row})
+    except KeyboardInterrupt:
+        interrupted = True
+    with signals_deferred():
+        return _write(out_dir, rows, profiles, trials, interrupted)
+
+
+def _mean(values: list[float]) -> float:
+    """The mean, NaN (written as null) for no values."""
+    return float(np.mean(values)) if values else math.nan
+
+
+def _write(out_dir: Path, rows: list[dict], profiles: list[InsectProfile], trials: int,
+           interrupted: bool) -> dict:
     both = [r["linear_speed_mps"] for r in rows if r["channel"] == "both"]
     turns = [r["angular_speed_dps"] for r in rows if r["channel"] != "both"]
     natural = [r["natural_speed_mps"] for r in rows]
     by_kind = {kind.value: {
-        "linear_speed_mps_mean": float(np.mean([r["linear_speed_mps"] for r in rows
-                                                if r["channel"] == kind.value])),
-        "yaw_rate_dps_mean": float(np.mean([r["yaw_rate_dps"] for r in rows
-                                            if r["channel"] == kind.value])),
+        "linear_speed_mps_mean": _mean([r["linear_speed_mps"] for r in rows
+                                        if r["channel"] == kind.value]),
+        "yaw_rate_dps_mean": _mean([r["yaw_rate_dps"] for r in rows
+                                    if r["channel"] == kind.value]),
     } for kind in KINDS}
     stimulated = _stats(both, STIMULATED_SPEED_MPS.mean, STIMULATED_SPEED_MPS.sd)
     angular = _stats(turns, ANGULAR_SPEED_DPS.mean, ANGULAR_SPEED_DPS.sd)
     natural_stats = _stats(natural, NATURAL_SPEED_MPS.mean, NATURAL_SPEED_MPS.sd)
     summary = {
+        "interrupted": interrupted,
+        "trials_done": len(rows),
         "protocol": {"insects": len(profiles), "trials_per_kind": trials,
                      "stimulus": "2 V, 50 Hz, 0.5 s", "stimulus_on_s": STIMULUS_ON_S,
                      "window": "latency + 0.1 s to the end of the pulse train",
@@ -130,12 +151,13 @@ def run_response_study(out_dir: Path, n_insects: int = 4, trials: int = 20,
         "by_kind": by_kind,
         "left_turns_clockwise": by_kind["left"]["yaw_rate_dps_mean"] < 0,
         "right_turns_counter_clockwise": by_kind["right"]["yaw_rate_dps_mean"] > 0,
-        "both_speeds_up": by_kind["both"]["linear_speed_mps_mean"] > float(np.mean(natural)),
+        "both_speeds_up": by_kind["both"]["linear_speed_mps_mean"] > _mean(natural),
         "trials": rows,
     }
     write_json(out_dir / "summary.json", summary)
     save_profiles(out_dir / "profiles.json", profiles)
-    _plot(out_dir / "response.png", rows, profiles)
+    if rows:
+        _plot(out_dir / "response.png", rows, profiles)
     return summary
 
 

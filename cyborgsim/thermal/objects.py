@@ -562,7 +562,7 @@ def add_thermal_object(
     )
 
 
-def _box_overlap_m(a: Box, b: Box) -> float:
+def box_overlap_m(a: Box, b: Box) -> float:
     """Penetration depth (m) of two upright boxes; <= 0 when they do not overlap."""
     za, zb = a.z_range_m(), b.z_range_m()
     depth = min(za[1], zb[1]) - max(za[0], zb[0])
@@ -605,7 +605,7 @@ def validate_placement(
                 )
     if obj.solid:
         for wall_name, wall in (walls or {}).items():
-            depth = _box_overlap_m(box, wall)
+            depth = box_overlap_m(box, wall)
             if depth > tolerance_m:
                 raise ValueError(
                     f"{label} overlaps wall {wall_name!r} by {depth:.3f} m; thermal objects "

@@ -10,7 +10,7 @@
 
   <default>
     <default class="cockroach">
-      <geom contype="2" conaffinity="1" group="2" friction="0.5 0.005 0.0001"
+      <geom contype="2" conaffinity="3" group="2" friction="0.5 0.005 0.0001"
             solref="0.004 1" solimp="0.9 0.95 0.001"/>
       <site group="4"/>
       <default class="body_collision">
@@ -32,7 +32,7 @@
           <joint axis="0 -1 0" range="-80 80"/>
         </default>
         <default class="foot">
-          <geom type="sphere" size="0.0012" contype="2" conaffinity="1" group="2"
+          <geom type="sphere" size="0.0012" contype="2" conaffinity="3" group="2"
                 friction="1.0 0.005 0.0001" condim="3" solref="0.01 1" rgba="0.2 0.1 0.05 1"/>
           <site type="sphere" size="0.0016"/>
         </default>
@@ -165,6 +165,41 @@
       </body>
     </body>
   </worldbody>
+
+  <!-- Insect geoms (contype 2, conaffinity 3) collide with the world (1 / 2) and with other
+       insects' geoms (2 & 3), so an insect's own colliding bodies (thorax with head and
+       abdomen, backpack, the six tibiae with their feet) are excluded pairwise here: one
+       insect never collides with itself, as before. See README.md, "Contacts". -->
+  <contact>
+    <exclude body1="thorax" body2="backpack"/>
+    <exclude body1="thorax" body2="L1_tibia"/>
+    <exclude body1="thorax" body2="L2_tibia"/>
+    <exclude body1="thorax" body2="L3_tibia"/>
+    <exclude body1="thorax" body2="R1_tibia"/>
+    <exclude body1="thorax" body2="R2_tibia"/>
+    <exclude body1="thorax" body2="R3_tibia"/>
+    <exclude body1="backpack" body2="L1_tibia"/>
+    <exclude body1="backpack" body2="L2_tibia"/>
+    <exclude body1="backpack" body2="L3_tibia"/>
+    <exclude body1="backpack" body2="R1_tibia"/>
+    <exclude body1="backpack" body2="R2_tibia"/>
+    <exclude body1="backpack" body2="R3_tibia"/>
+    <exclude body1="L1_tibia" body2="L2_tibia"/>
+    <exclude body1="L1_tibia" body2="L3_tibia"/>
+    <exclude body1="L1_tibia" body2="R1_tibia"/>
+    <exclude body1="L1_tibia" body2="R2_tibia"/>
+    <exclude body1="L1_tibia" body2="R3_tibia"/>
+    <exclude body1="L2_tibia" body2="L3_tibia"/>
+    <exclude body1="L2_tibia" body2="R1_tibia"/>
+    <exclude body1="L2_tibia" body2="R2_tibia"/>
+    <exclude body1="L2_tibia" body2="R3_tibia"/>
+    <exclude body1="L3_tibia" body2="R1_tibia"/>
+    <exclude body1="L3_tibia" body2="R2_tibia"/>
+    <exclude body1="L3_tibia" body2="R3_tibia"/>
+    <exclude body1="R1_tibia" body2="R2_tibia"/>
+    <exclude body1="R1_tibia" body2="R3_tibia"/>
+    <exclude body1="R2_tibia" body2="R3_tibia"/>
+  </contact>
 
   <actuator>
     <intvelocity name="L1_coxa_yaw" joint="L1_coxa_yaw" class="coxa_yaw"/>

@@ -1,0 +1,62 @@
+"""Ctrl-C and SIGTERM: both stop a run the same way, and neither can break a final write.
+
+``install()`` (called by the CLI) makes SIGINT and SIGTERM raise ``KeyboardInterrupt``
+(``Terminated``, a subclass, for SIGTERM), so every ``except KeyboardInterrupt`` that keeps
+what was recorded also does so when a job scheduler sends SIGTERM. It is installed explicitly
+because a background job in a non-interactive shell inherits SIGINT ignored.
+
+Inside ``signals_deferred()`` (writing the outputs, renaming the output folder) a signal is
+only noted; the write completes, and the process still exits with the signal's code
+(``exit_code()``: 130 for SIGINT, 143 for SIGTERM, the shell convention 128 + signal number).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+from collections.abc import Iterator
+
+_received: list[int] = []  # signals received, in order
+_deferring = 0  # depth of nested signals_deferred() blocks
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised by SIGTERM: handled like Ctrl-C, reported with exit code 143."""
+
+
+def _handler(signum: int, frame: object) -> None:
+    _received.append(signum)
+    if _deferring:
+        print(f"{signal.Signals(signum).name} received: finishing the output first",
+              file=sys.stderr)
+        return
+    raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+def install() -> None:
+    """Route SIGINT and SIGTERM to ``_handler`` (main thread only, as Python requires)."""
+    _received.clear()
+    signal.signal(signal.SIGINT, _handler)
+    signal.signal(signal.SIGTERM, _handler)
+
+
+@contextlib.contextmanager
+def signals_deferred() -> Iterator[None]:
+    """While inside, SIGINT and SIGTERM are noted, not raised: the block finishes."""
+    global _deferring
+    _deferring += 1
+    try:
+        yield
+    finally:
+        _deferring -= 1
+
+
+def exit_code(default: int = 130) -> int:
+    """128 + the first signal received (130 SIGINT, 143 SIGTERM); ``default`` if none."""
+    return 128 + _received[0] if _received else default
+
+
+def received() -> bool:
+    """Whether SIGINT or SIGTERM arrived since ``install()``."""
+    return bool(_received)
