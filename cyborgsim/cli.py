@@ -3,42 +3,123 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import os
 import sys
+import textwrap
+from collections.abc import Callable
 from pathlib import Path
+from typing import NoReturn
 
+from cyborgsim import interrupts
+from cyborgsim.constants import SCENARIO_DIR
 from cyborgsim.outputs import default_out_dir, staged_output, write_json
 from cyborgsim.schema import ScenarioError
 
-STUDIES = ("gait", "response", "natural", "wallbox", "blob", "imu2d", "imu3d")
+SEED_MAX = 2**31 - 1  # as a scenario's seed and cohort_seed
+BLOB_MIN_FRAMES = 5  # one frame per bearing (studies.blob.BEARINGS_DEG): the study's floor
+
+# Each study: its description for --help and the options it takes, with their defaults.
+# An option given to a study that does not take it is refused.
+STUDIES: dict[str, tuple[str, dict[str, object]]] = {
+    "gait": ("walks at 3-9 steps/s: speed, body-vibration variance and its frequency "
+             "(deterministic: no seed)", {}),
+    "response": ("stimulated linear/angular and natural speeds of the cohort against SPEC "
+                 "section 6", {"seed": 0, "insects": 4, "trials": 20}),
+    "natural": ("natural-walk state machine parameters recovered from simulated walks",
+                {"seed": 0, "minutes": 30.0, "insects": 4, "jobs": None}),
+    "wallbox": ("natural walks in a 1 m x 1 m walled box: real-time factor, time along walls",
+                {"seed": 0, "minutes": 10.0, "insects": 5, "jobs": None}),
+    "blob": ("blob-detection accuracy and thermal information vs distance",
+             {"seed": 0, "frames": 200}),
+    "imu2d": ("IMU-only localization error on a flat 8 m x 12 m arena",
+              {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0}),
+    "imu3d": ("IMU-only localization error with a 7.9 deg slope",
+              {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0}),
+}
+STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "jobs", "frames")
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors in one line (exit 2), naming the command and pointing to --help."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _number(kind: type, low: float, high: float, exclusive_low: bool = False
+            ) -> Callable[[str], int | float]:
+    """An argparse type: ``kind`` (int or float) in [low, high] (low excluded if asked)."""
+    noun = "an integer" if kind is int else "a number"
+    allowed = f"{noun} {'>' if exclusive_low else '>='} {low:g} and <= {high:g}"
+
+    def parse(text: str) -> int | float:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {noun}; allowed: {allowed}"
+                                             ) from None
+        if not (value > low if exclusive_low else value >= low) or not value <= high:
+            raise argparse.ArgumentTypeError(f"{text!r} is out of range; allowed: {allowed}")
+        return value
+    parse.__name__ = noun
+    return parse
+
+
+def _scenario_names() -> list[str]:
+    return sorted(p.stem.replace("_", "-") for p in SCENARIO_DIR.glob("*.toml"))
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m cyborgsim",
-                                     description="Cyborg-insect simulator (MuJoCo).")
+    parser = _Parser(prog="python -m cyborgsim", description="Cyborg-insect simulator (MuJoCo).",
+                     epilog="Exit codes: 0 done, 2 bad input (one line on stderr), 130 stopped "
+                            "by Ctrl-C (SIGINT), 143 stopped by SIGTERM; a stopped run keeps "
+                            "what it recorded.")
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("scenario", help="run a scenario (a name in scenarios/ or a .toml path)")
-    p.add_argument("name")
+    p = sub.add_parser(
+        "scenario", help="run a scenario (a name in scenarios/ or a .toml path)",
+        description="Run a scenario file. Scenarios: " + ", ".join(_scenario_names()) + ".",
+        epilog="Two seeds: the scenario's `seed` (or --seed) draws the random streams of a run "
+               "(IMU and camera noise, the insects' behaviour and responses); each insect's "
+               "`cohort_seed` (with `profile`) chooses which animal it is (body, speeds, "
+               "latency), so the same animal can be rerun with new noise.")
+    p.add_argument("name", help="scenario name (" + ", ".join(_scenario_names()) +
+                   ") or a path to a .toml file")
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
-    p = sub.add_parser("study", help="run a study protocol and write summary.json and plots")
-    p.add_argument("name", choices=STUDIES)
+    p.add_argument("--seed", type=_number(int, 0, SEED_MAX),
+                   help="override the scenario's `seed` (sensor noise and behaviour streams; "
+                        "the animals come from each insect's `cohort_seed`)")
+    lines = [textwrap.fill(f"{name:9s} {text}; options: " + (", ".join(
+        f"--{k} {'one per core' if v is None else v}" for k, v in opts.items()) or "none"),
+        width=96, initial_indent="  ", subsequent_indent=" " * 12)
+        for name, (text, opts) in STUDIES.items()]
+    p = sub.add_parser(
+        "study", help="run a study protocol and write summary.json and plots",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Run a study protocol; writes summary.json and PNG plots.",
+        epilog="studies (and the options each takes, with defaults; other options are "
+               "refused):\n" + "\n".join(lines) +
+               "\n\n" + textwrap.fill("--seed chooses the cohort (which animals: seed k's "
+                                      "insect i is the same animal everywhere) and the random "
+                                      "streams of the run.", width=96))
+    p.add_argument("name", choices=tuple(STUDIES), metavar="NAME",
+                   help="one of " + ", ".join(STUDIES))
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
-    p.add_argument("--seed", type=_non_negative_int, default=0, help="cohort and noise seed")
-    p.add_argument("--insects", type=_positive_int,
-                   help="response (default 4), natural (default 4), imu2d/imu3d (default 3), "
-                        "wallbox (default 5): insects")
-    p.add_argument("--trials", type=_positive_int,
-                   help="response: trials per stimulus kind and insect (default 20); "
-                        "imu2d/imu3d: trials per insect (default 3)")
-    p.add_argument("--duration", type=_positive_float, default=300.0,
+    p.add_argument("--seed", type=_number(int, 0, SEED_MAX),
+                   help="cohort and random-stream seed (default 0)")
+    p.add_argument("--insects", type=_number(int, 1, 1000), help="insects (cohort size)")
+    p.add_argument("--trials", type=_number(int, 1, 10000),
+                   help="response: trials per stimulus kind and insect; imu2d/imu3d: trials "
+                        "per insect")
+    p.add_argument("--duration", type=_number(float, 1.0, 86400.0),
                    help="imu2d/imu3d: longest trial, s")
-    p.add_argument("--minutes", type=_positive_float,
-                   help="natural (default 30), wallbox (default 10): simulated minutes per "
-                        "insect")
-    p.add_argument("--jobs", type=_positive_int,
+    p.add_argument("--minutes", type=_number(float, 0.0, 1440.0, exclusive_low=True),
+                   help="natural, wallbox: simulated minutes per insect")
+    p.add_argument("--jobs", type=_number(int, 1, 1024),
                    help="natural, wallbox: worker processes (default: one per insect, at most "
                         "one per CPU core)")
-    p.add_argument("--frames", type=_positive_int, default=200,
+    p.add_argument("--frames", type=_number(int, BLOB_MIN_FRAMES, 100000),
                    help="blob: noisy frames per distance")
     p = sub.add_parser("bench", help="speed benchmarks; writes summary.json")
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
@@ -46,25 +127,27 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+def _check_out(out: Path) -> None:
+    """Refuse an --out that is a file, or lies where nothing can be written."""
+    if out.exists() and not out.is_dir():
+        raise ScenarioError(f"--out {out}: exists and is not a folder")
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise ScenarioError(f"--out {out}: cannot create it ({parent} is not a writable "
+                            f"folder)")
 
 
-def _non_negative_int(text: str) -> int:
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
-    return value
+def _study_options(args: argparse.Namespace) -> dict[str, object]:
+    """The study's options: its defaults, overridden by those given; others are refused."""
+    _, defaults = STUDIES[args.name]
+    given = {k: getattr(args, k) for k in STUDY_OPTIONS if getattr(args, k) is not None}
+    refused = sorted(set(given) - set(defaults))
+    if refused:
+        takes = ", ".join(f"--{k}" for k in defaults) or "no options besides --out"
+        raise ScenarioError(f"study {args.name} does not take --{refused[0]}; it takes: {takes}")
+    return {**defaults, **given}
 
 
 def _run_scenario(args: argparse.Namespace) -> dict:
@@ -72,14 +155,19 @@ def _run_scenario(args: argparse.Namespace) -> dict:
     from cyborgsim.runs import run_scenario
 
     scenario = scenario_mod.load(args.name)
+    if args.seed is not None:
+        scenario = dataclasses.replace(scenario, data={**scenario.data, "seed": args.seed})
     out = args.out or default_out_dir(f"scenario-{scenario.name}")
+    _check_out(out)
     summary = run_scenario(scenario, out)
     print(f"wrote {out}")
     return summary
 
 
 def _run_study(args: argparse.Namespace) -> dict:
+    o = _study_options(args)
     out = args.out or default_out_dir(f"study-{args.name}")
+    _check_out(out)
     with staged_output(out) as staging:
         if args.name == "gait":
             from cyborgsim.studies.gait import run_gait_study
@@ -88,29 +176,27 @@ def _run_study(args: argparse.Namespace) -> dict:
         elif args.name == "response":
             from cyborgsim.studies.response import run_response_study
 
-            summary = run_response_study(staging, args.insects or 4, args.trials or 20,
-                                         args.seed)
+            summary = run_response_study(staging, o["insects"], o["trials"], o["seed"])
         elif args.name == "natural":
             from cyborgsim.studies.natural import run_natural_study
 
-            summary = run_natural_study(staging, minutes=args.minutes or 30.0, seed=args.seed,
-                                        insects=args.insects or 4, jobs=args.jobs)
+            summary = run_natural_study(staging, minutes=o["minutes"], seed=o["seed"],
+                                        insects=o["insects"], jobs=o["jobs"])
         elif args.name == "wallbox":
             from cyborgsim.studies.natural import run_wall_check
 
-            summary = run_wall_check(args.minutes or 10.0, args.seed, args.insects or 5,
-                                     args.jobs)
-            write_json(staging / "summary.json", summary)
+            summary = run_wall_check(o["minutes"], o["seed"], o["insects"], o["jobs"])
+            with interrupts.signals_deferred():
+                write_json(staging / "summary.json", summary)
         elif args.name in ("imu2d", "imu3d"):
             from cyborgsim.studies import imu
 
             run = imu.run_imu2d_study if args.name == "imu2d" else imu.run_imu3d_study
-            summary = run(staging, args.insects or 3, args.trials or 3, args.seed,
-                          args.duration)
+            summary = run(staging, o["insects"], o["trials"], o["seed"], o["duration"])
         else:
             from cyborgsim.studies.blob import run_blob_study
 
-            summary = run_blob_study(staging, frames_per_distance=args.frames, seed=args.seed)
+            summary = run_blob_study(staging, frames_per_distance=o["frames"], seed=o["seed"])
     print(f"wrote {out}")
     return summary
 
@@ -119,6 +205,7 @@ def _run_bench(args: argparse.Namespace) -> dict:
     from cyborgsim import bench
 
     out = args.out or default_out_dir("bench")
+    _check_out(out)
     steps = 1000 if args.quick else 3000
     from cyborgsim.imu import bench_estimators
     from cyborgsim.thermal.bench import bench_thermal
@@ -139,19 +226,23 @@ def _run_bench(args: argparse.Namespace) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    """Run one command; return the exit code (0, 2 bad input, 130 SIGINT, 143 SIGTERM)."""
+    interrupts.install()
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as done:  # --help, or a usage error already printed in one line
+        return int(done.code or 0)
     handlers = {"scenario": _run_scenario, "study": _run_study, "bench": _run_bench}
     try:
         summary = handlers[args.command](args)
-    except ScenarioError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    except FileExistsError as err:
+    except (ScenarioError, FileExistsError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
-        return 130
+        return interrupts.exit_code()
     print(json.dumps({k: v for k, v in summary.items() if not isinstance(v, list | dict)},
                      indent=2, default=str))
-    return 130 if summary.get("interrupted") else 0
+    if summary.get("interrupted") or interrupts.received():
+        return interrupts.exit_code()
+    return 0

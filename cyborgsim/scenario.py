@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -21,12 +22,16 @@ from cyborgsim.cpg import (
     MIN_STRIDE_AMPLITUDE,
     CpgInput,
 )
+from cyborgsim.imu import ImuParams
 from cyborgsim.insect import InsectProfile, cohort, load_profiles
 from cyborgsim.placement import check_placements, check_thermal_clearance
 from cyborgsim.schema import Field, ScenarioError, Section, checked, validate
+from cyborgsim.thermal.camera import ThermalCameraConfig, validate_camera_table
 from cyborgsim.thermal.objects import THERMAL_OBJECT_KINDS, add_thermal_object, validate_placement
 from cyborgsim.thermal.scene import ThermalScene
 from cyborgsim.world import InsectPlacement
+
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_-]{1,64}")  # insect names: MJCF prefixes, file names
 
 CPG_SECTION = Section({
     "step_frequency_hz": Field(float, 0.0, 0.0, MAX_STEP_FREQUENCY_HZ),
@@ -211,7 +216,11 @@ def load(name_or_path: str, schema: Section = SCHEMA) -> Scenario:
     """Read and validate a scenario; raises ScenarioError with a one-line message."""
     path = resolve(name_or_path)
     try:
-        raw = tomllib.loads(path.read_text())
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as err:
+        raise ScenarioError(f"{path}: not a UTF-8 text file (byte {err.start}: "
+                            f"{err.object[err.start:err.start + 1]!r}); TOML files are UTF-8"
+                            ) from None
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from None
     except OSError as err:
@@ -233,7 +242,15 @@ def load(name_or_path: str, schema: Section = SCHEMA) -> Scenario:
             raise ScenarioError(f"{path}: key 'insects[{i}].profile_file': no such file "
                                 f"{insect['profile_file']!r}")
     names = [i["name"] for i in data["insects"]]
+    for i, name in enumerate(names):
+        if not NAME_PATTERN.fullmatch(name):
+            raise ScenarioError(f"{path}: key 'insects[{i}].name' = {name!r} is not allowed; "
+                                f"allowed: letters, digits, '_' and '-' (1-64; it names files)")
     if len(set(names)) != len(names):
         raise ScenarioError(f"{path}: key 'insects[].name': names must be unique, got {names}")
+    validate_camera_table(str(path), data["thermal"]["camera"], "thermal.camera.")
+    checked(str(path), "thermal.camera",
+            lambda: ThermalCameraConfig.from_mapping(data["thermal"]["camera"]))
+    checked(str(path), "imu.params", lambda: ImuParams.from_dict(data["imu"]["params"]))
     check_placements(path, data)
     return Scenario(path, data)

@@ -30,12 +30,13 @@ in ``data`` as they are when it is called (call ``mj_forward``/``mj_step`` first
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 
 import cv2
 import mujoco
 import numpy as np
 
+from cyborgsim.schema import Field, ScenarioError, Section, validate
 from cyborgsim.thermal.backends import BACKENDS, Backend, RayGrid, make_backend
 from cyborgsim.thermal.radiometry import (
     apparent_radiance,
@@ -46,6 +47,49 @@ from cyborgsim.thermal.scene import PatchState, ThermalScene
 
 SENSOR_MIN_C = -20.0  # HTPA32x32d object range, Heimann datasheet (SPEC section 10)
 SENSOR_MAX_C = 1000.0
+
+
+# The largest camera the model allows (px a side). The modelled sensor has 32; the largest
+# thermopile arrays made have about 120 x 84 px, and each frame traces (resolution_px *
+# supersample)^2 rays, so 128 px (with supersample <= 8: 1 M rays, tens of MB) bounds both the
+# physics being modelled and the memory a frame needs.
+MAX_RESOLUTION_PX = 128
+MAX_SUPERSAMPLE = 8
+
+# Type and range of every field a scenario may set in [thermal.camera] (cross-field rules, such
+# as sensor_min_c < sensor_max_c, are checked by ThermalCameraConfig itself).
+CAMERA_SECTION = Section({
+    "resolution_px": Field(int, 32, 3, MAX_RESOLUTION_PX),
+    "fov_deg": Field(float, 90.0, 0.0, 179.0, exclusive_minimum=True),
+    "supersample": Field(int, 4, 1, MAX_SUPERSAMPLE),
+    "blur_sigma_px": Field(float, 0.5, 0.0, 10.0),
+    "netd_k": Field(float, 0.145, 0.0, 10.0),
+    "netd_reference_rate_hz": Field(float, 1.0, 0.0, 1000.0, exclusive_minimum=True),
+    "netd_reference_c": Field(float, 25.0, -50.0, 200.0),
+    "fixed_pattern_sd_k": Field(float, 0.15, 0.0, 10.0),
+    "frame_rate_hz": Field(float, 1.0, 0.0, 60.0, exclusive_minimum=True),
+    "noise": Field(bool, True),
+    "sensor_min_c": Field(float, SENSOR_MIN_C, -273.15, 3000.0),
+    "sensor_max_c": Field(float, SENSOR_MAX_C, -273.15, 3000.0),
+    "visible_groups": Field("floats", [0.0, 3.0], 0.0, 5.0),  # whole numbers, checked below
+    "near_clip_m": Field(float, 0.005, 0.0, 10.0, exclusive_minimum=True),
+    "far_clip_m": Field(float, 200.0, 0.0, 10000.0, exclusive_minimum=True),
+})
+
+
+def validate_camera_table(where: str, values: dict, prefix: str = "") -> dict:
+    """Type- and range-check the given [thermal.camera] keys (ScenarioError naming the key);
+    return them converted (visible_groups as a tuple of ints)."""
+    checked = validate(where, values, CAMERA_SECTION, prefix)
+    out = {k: checked[k] for k in values}
+    if "visible_groups" in out:
+        groups = out["visible_groups"]
+        if any(g != int(g) for g in groups):
+            raise ScenarioError(f"{where}: key '{prefix}visible_groups' = "
+                                f"{values['visible_groups']!r} must be whole numbers (geom "
+                                f"groups 0-5)")
+        out["visible_groups"] = tuple(int(g) for g in groups)
+    return out
 
 
 @dataclass(frozen=True)
@@ -76,7 +120,9 @@ class ThermalCameraConfig:
 
     def __post_init__(self) -> None:
         checks = [
-            (self.resolution_px >= 3, "resolution_px must be >= 3"),
+            (3 <= self.resolution_px <= MAX_RESOLUTION_PX,
+             f"resolution_px must be in [3, {MAX_RESOLUTION_PX}]"),
+            (self.supersample <= MAX_SUPERSAMPLE, f"supersample must be <= {MAX_SUPERSAMPLE}"),
             (self.supersample >= 1, "supersample must be >= 1 (the SPEC asks for >= 4)"),
             (0.0 < self.fov_deg < 180.0, "fov_deg must be in (0, 180)"),
             (self.blur_sigma_px >= 0.0, "blur_sigma_px must be >= 0"),
@@ -96,17 +142,10 @@ class ThermalCameraConfig:
     @classmethod
     def from_mapping(cls, values: dict) -> ThermalCameraConfig:
         """Build from a scenario mapping; unknown keys raise ``ValueError`` naming the allowed."""
-        allowed = [f.name for f in fields(cls)]
-        unknown = sorted(set(values) - set(allowed))
-        if unknown:
-            raise ValueError(
-                f"thermal camera: unknown field(s) {', '.join(unknown)}; allowed: "
-                f"{', '.join(allowed)}"
-            )
-        values = dict(values)
-        if "visible_groups" in values:
-            values["visible_groups"] = tuple(int(g) for g in values["visible_groups"])
-        return cls(**values)
+        try:
+            return cls(**validate_camera_table("thermal camera", dict(values)))
+        except ScenarioError as err:  # a plain ValueError: callers add the file and key
+            raise ValueError(str(err)) from None
 
     @property
     def temporal_noise_sd_k(self) -> float:
