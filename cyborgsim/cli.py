@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
 import sys
+import tempfile
 import textwrap
 from collections.abc import Callable
 from pathlib import Path
@@ -134,9 +134,13 @@ def _check_out(out: Path) -> None:
     parent = out.parent
     while not parent.exists():
         parent = parent.parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+    try:  # os.access is no proof (root, read-only mounts, /proc): try writing there
+        if not parent.is_dir():
+            raise NotADirectoryError
+        tempfile.TemporaryFile(dir=parent).close()
+    except OSError:
         raise ScenarioError(f"--out {out}: cannot create it ({parent} is not a writable "
-                            f"folder)")
+                            f"folder)") from None
 
 
 def _study_options(args: argparse.Namespace) -> dict[str, object]:
@@ -238,11 +242,15 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, FileExistsError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # a file that cannot be read or written: one line, not a traceback
+        print(f"error: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return interrupts.exit_code()
     print(json.dumps({k: v for k, v in summary.items() if not isinstance(v, list | dict)},
                      indent=2, default=str))
     if summary.get("interrupted") or interrupts.received():
+        print("interrupted: the output keeps what was recorded", file=sys.stderr)
         return interrupts.exit_code()
     return 0

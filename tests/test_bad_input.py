@@ -1,0 +1,263 @@
+"""The table of bad inputs and interruptions: every one ends in one clear line and a known exit
+code, and leaves nothing behind (or, when stopped by a signal, exactly the recorded output).
+
+Add a row for every new way to get it wrong. A row: id, files to create (name -> text or
+bytes), CLI arguments ("{tmp}" is the test's folder), expected exit code, words the message
+must contain, and, for interruptions, the signals to send (seconds after the run starts
+recording, signal) and whether the output folder is kept (with "interrupted": true).
+Rows without signals run in-process through ``cyborgsim.cli.main``; rows with signals run the
+CLI in a subprocess.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from cyborgsim import cli
+from cyborgsim.constants import REPO_ROOT
+from cyborgsim.outputs import OutputLock
+from cyborgsim.studies.blob import BEARINGS_DEG
+
+# A short walk (5 control steps); rows edit it.
+BASE = """duration_s = 0.05
+seed = 0
+[arena]
+size_m = [1.0, 1.0]
+[[insects]]
+name = "a"
+x_m = 0.0
+y_m = 0.0
+drive = "cpg"
+[insects.cpg]
+step_frequency_hz = 6.0
+[outputs]
+plot = false
+"""
+LONG = BASE.replace("duration_s = 0.05", "duration_s = 600.0").replace("plot = false",
+                                                                         "plot = true")
+
+
+def _with(*edits: tuple[str, str], extra: str = "") -> str:
+    text = BASE
+    for old, new in edits:
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    return text + extra
+
+
+BOX = "\n[[arena.boxes]]\nx_m = {x}\ny_m = 0.0\nlength_m = 0.1\nwidth_m = 0.1\nheight_m = 0.05\n"
+SECOND_INSECT = '\n[[insects]]\nname = "b"\nx_m = {x}\ny_m = 0.0\ndrive = "cpg"\n'
+PERSON = '\n[[objects]]\nkind = "person_lying"\nname = "p"\nx_m = 0.0\ny_m = 0.0\n'
+WAYPOINTS = ('\n[insects.controller]\nkind = "waypoints"\n'
+             'waypoints_m = [[0.2, 0.0], [0.6, 0.0]]\n')
+SCEN = ["scenario", "{tmp}/s.toml", "--out", "{tmp}/out"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    id: str
+    files: dict[str, str | bytes]
+    args: list[str]
+    code: int
+    words: tuple[str, ...]
+    signals: tuple[tuple[float, int], ...] = ()
+    kept: bool = False  # the output folder exists afterwards, with "interrupted": true
+    lock_held: bool = False  # another run holds {tmp}/out
+    ignore_sigint: bool = False  # start it as a background job would be: SIGINT ignored
+
+
+CASES = [
+    # --- placements (issue 14, item 1): checked against the model's footprint
+    Case("insect-inside-box", {"s.toml": _with(extra=BOX.format(x=0.0))}, SCEN, 2,
+         ("insects[0]", "overlaps arena.boxes[0]")),
+    Case("insect-under-thermal-object",
+         {"s.toml": _with(("size_m = [1.0, 1.0]", "size_m = [3.0, 3.0]"), extra=PERSON)},
+         SCEN, 2, ("insects[0]", "solid thermal object objects[0]")),
+    Case("two-insects-same-spot", {"s.toml": _with(extra=SECOND_INSECT.format(x=0.01))}, SCEN,
+         2, ("insects[1]", "overlaps that of insects[0]")),
+    Case("insect-touching-wall", {"s.toml": _with(("x_m = 0.0", "x_m = 0.48"))}, SCEN, 2,
+         ("insects[0]", "touches or crosses a wall")),
+    Case("insect-outside-arena", {"s.toml": _with(("x_m = 0.0", "x_m = 3.0"))}, SCEN, 2,
+         ("insects[0].x_m/y_m", "outside the arena")),
+    Case("arena-smaller-than-insect",
+         {"s.toml": _with(("size_m = [1.0, 1.0]", "size_m = [0.05, 0.05]"))}, SCEN, 2,
+         ("arena.size_m", "smaller than the insect")),
+    Case("box-outside-arena", {"s.toml": _with(extra=BOX.format(x=0.6))}, SCEN, 2,
+         ("arena.boxes[0]", "outside the arena")),
+    Case("waypoint-outside-arena",
+         {"s.toml": _with(('drive = "cpg"', 'drive = "insect"\ntracking = true'),
+                          extra=WAYPOINTS)}, SCEN, 2,
+         ("insects[0].controller.waypoints_m[1]", "outside the arena")),
+    Case("insect-across-ramp-side",
+         {"s.toml": _with(extra="\n[arena.ramp]\nx_start_m = -0.2\ny_center_m = 0.2\n"
+                                "length_m = 0.4\nwidth_m = 0.4\n")}, SCEN, 2,
+         ("insects[0]", "straddles")),
+    Case("duration-below-one-control-step",
+         {"s.toml": _with(("duration_s = 0.05", "duration_s = 0.005"))}, SCEN, 2,
+         ("duration_s", "shorter than one control step")),
+    # --- files that are not UTF-8 TOML (item 4)
+    Case("binary-scenario-file", {"s.toml": bytes(range(256))}, SCEN, 2,
+         ("s.toml", "not a UTF-8 text file")),
+    Case("latin-1-scenario-file",
+         {"s.toml": ('description = "caf\u00e9"\n' + BASE).encode("latin-1")}, SCEN, 2,
+         ("s.toml", "not a UTF-8 text file")),
+    Case("invalid-toml", {"s.toml": "name = \n"}, SCEN, 2, ("s.toml", "not valid TOML")),
+    # --- --out (items 3, 4)
+    Case("out-is-a-file", {"s.toml": BASE, "out": "a user's file\n"}, SCEN, 2,
+         ("--out", "exists and is not a folder")),
+    Case("out-under-a-file", {"s.toml": BASE, "f": "x\n"},
+         ["scenario", "{tmp}/s.toml", "--out", "{tmp}/f/out"], 2,
+         ("--out", "not a writable folder")),
+    Case("out-unwritable-place", {"s.toml": BASE},
+         ["scenario", "{tmp}/s.toml", "--out", "/proc/cyborgsim-out"], 2,
+         ("--out", "not a writable folder")),
+    Case("out-not-empty", {"s.toml": BASE, "out/keep.txt": "mine\n"}, SCEN, 2,
+         ("exists and is not empty",)),
+    Case("out-partial-not-ours", {"s.toml": BASE, "out.partial/data.csv": "mine\n"}, SCEN, 2,
+         ("out.partial", "not made by this run")),
+    Case("out-in-use-by-another-run", {"s.toml": BASE}, SCEN, 2, ("in use by another run",),
+         lock_held=True),
+    # --- [thermal.camera] types and ranges (item 4)
+    Case("camera-rate-wrong-type",
+         {"s.toml": _with(extra='\n[thermal.camera]\nframe_rate_hz = "fast"\n')}, SCEN, 2,
+         ("thermal.camera.frame_rate_hz", "wrong type")),
+    Case("camera-resolution-not-integer",
+         {"s.toml": _with(extra="\n[thermal.camera]\nresolution_px = 32.5\n")}, SCEN, 2,
+         ("thermal.camera.resolution_px", "must be an integer")),
+    Case("camera-resolution-unbounded",
+         {"s.toml": _with(extra="\n[thermal.camera]\nresolution_px = 100000\n")}, SCEN, 2,
+         ("thermal.camera.resolution_px", "<= 128")),
+    Case("camera-noise-not-bool",
+         {"s.toml": _with(extra="\n[thermal.camera]\nnoise = 1\n")}, SCEN, 2,
+         ("thermal.camera.noise", "true or false")),
+    Case("camera-unknown-field",
+         {"s.toml": _with(extra="\n[thermal.camera]\nzoom = 2\n")}, SCEN, 2,
+         ("unknown key 'thermal.camera.zoom'",)),
+    # --- what the README promises: unknown key, wrong type, out of range, misplaced thermal
+    # object, missing file, unknown name
+    Case("unknown-key", {"s.toml": _with(("seed = 0", "seed = 0\ncolour = 'red'"))}, SCEN, 2,
+         ("unknown key 'colour'",)),
+    Case("wrong-type", {"s.toml": _with(("duration_s = 0.05", "duration_s = 'long'"))}, SCEN,
+         2, ("duration_s", "wrong type")),
+    Case("out-of-range", {"s.toml": _with(("step_frequency_hz = 6.0",
+                                           "step_frequency_hz = 15.0"))}, SCEN, 2,
+         ("insects[0].cpg.step_frequency_hz", "out of range")),
+    Case("thermal-object-outside-arena", {"s.toml": _with(extra=PERSON)}, SCEN, 2,
+         ("objects[0]", "outside the arena")),
+    Case("thermal-object-unknown-parameter",
+         {"s.toml": _with(extra=PERSON.replace('y_m = 0.0\n', 'y_m = 0.0\nparams = { hat = 1 }'
+                                               '\n'))}, SCEN, 2, ("objects[0]", "hat")),
+    Case("missing-scenario-file", {}, SCEN, 2, ("no such scenario file",)),
+    Case("unknown-scenario-name", {}, ["scenario", "no-such-thing"], 2,
+         ("unknown scenario 'no-such-thing'", "walk")),
+    Case("insect-name-with-slash", {"s.toml": _with(('name = "a"', 'name = "a/b"'))}, SCEN, 2,
+         ("insects[0].name", "letters, digits")),
+    # --- CLI flags: ranges as the studies need them, no internal names, no silent ignoring
+    Case("blob-one-frame", {}, ["study", "blob", "--frames", "1", "--out", "{tmp}/out"], 2,
+         ("--frames", f">= {len(BEARINGS_DEG)}")),
+    Case("flag-not-a-number", {}, ["study", "response", "--insects", "many"], 2,
+         ("--insects", "'many' is not an integer")),
+    Case("seed-negative", {"s.toml": BASE}, [*SCEN, "--seed", "-1"], 2,
+         ("--seed", "out of range")),
+    Case("flag-not-for-this-study", {}, ["study", "gait", "--seed", "3", "--out", "{tmp}/out"],
+         2, ("study gait does not take --seed",)),
+    Case("frames-not-for-imu", {}, ["study", "imu2d", "--frames", "10", "--out", "{tmp}/out"],
+         2, ("study imu2d does not take --frames", "--trials")),
+    Case("unknown-study", {}, ["study", "dance"], 2, ("invalid choice: 'dance'", "gait")),
+    # --- interruptions (item 2, and item 3's clean-up after signals)
+    Case("sigint-keeps-recording", {"s.toml": LONG}, SCEN, 130, ("interrupted",),
+         signals=((1.0, signal.SIGINT),), kept=True),
+    Case("sigterm-keeps-recording", {"s.toml": LONG}, SCEN, 143, ("interrupted",),
+         signals=((1.0, signal.SIGTERM),), kept=True),
+    Case("second-signal-while-writing", {"s.toml": LONG}, SCEN, 130, ("finishing the output",),
+         signals=((1.0, signal.SIGINT), (0.05, signal.SIGTERM)), kept=True),
+    Case("background-job-sigint", {"s.toml": LONG}, SCEN, 130, ("interrupted",),
+         signals=((1.0, signal.SIGINT),), kept=True, ignore_sigint=True),
+    Case("sigterm-before-recording-leaves-nothing", {"s.toml": LONG}, SCEN, 143,
+         ("interrupted",), signals=((0.0, signal.SIGTERM),)),
+    Case("gait-sigterm-keeps-finished-walks", {}, ["study", "gait", "--out", "{tmp}/out"], 143,
+         ("wrote",), signals=((5.0, signal.SIGTERM),), kept=True),
+    Case("response-sigint-keeps-finished-trials", {},
+         ["study", "response", "--insects", "2", "--out", "{tmp}/out"], 130, ("wrote",),
+         signals=((5.0, signal.SIGINT),), kept=True),
+]
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
+            if p.is_file()}
+
+
+def _subprocess(case: Case, args: list[str], tmp: Path) -> tuple[int, str]:
+    """Run the CLI, wait until it is recording (its .partial folder exists, then the first
+    delay), send the signals; return the exit code and stderr + stdout."""
+    def ignore() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    proc = subprocess.Popen([sys.executable, "-m", "cyborgsim", *args], cwd=REPO_ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=ignore if case.ignore_sigint else None)
+    deadline = time.monotonic() + 60
+    while not (tmp / "out.partial").exists() and proc.poll() is None \
+            and time.monotonic() < deadline:
+        time.sleep(0.01)
+    for delay, signum in case.signals:
+        time.sleep(delay)
+        if proc.poll() is None:
+            proc.send_signal(signum)
+    out, err = proc.communicate(timeout=120)
+    return proc.returncode, err + out
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+def test_bad_input_and_interruptions(case: Case, tmp_path: Path, capsys,
+                                     restore_signals: None) -> None:
+    for name, content in case.files.items():
+        path = tmp_path / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if isinstance(content, bytes):
+            path.write_bytes(content)
+        else:
+            path.write_text(content)
+    args = [a.replace("{tmp}", str(tmp_path)) for a in case.args]
+    with OutputLock(tmp_path / "out") if case.lock_held else contextlib.nullcontext():
+        before = _tree(tmp_path)
+        if case.signals:
+            code, err = _subprocess(case, args, tmp_path)
+        else:
+            code = cli.main(args)
+            err = capsys.readouterr().err
+        after = _tree(tmp_path)
+    assert code == case.code, err
+    assert "Traceback" not in err
+    for word in case.words:
+        assert word in err, err
+    if not case.signals:
+        assert len(err.strip().splitlines()) == 1, err
+    if case.kept:
+        summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+        assert summary["interrupted"] is True
+        after = {k: v for k, v in after.items() if not k.startswith("out/")}
+    assert after == before, "left behind: " + ", ".join(sorted(set(after) - set(before)))
+    assert case.lock_held or not (tmp_path / "out.lock").exists()
+
+
+@pytest.fixture
+def restore_signals() -> None:
+    """``cli.main`` installs its SIGINT/SIGTERM handlers: put pytest's back afterwards."""
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    yield
+    for s, handler in saved.items():
+        signal.signal(s, handler)
+
+
+def test_cli_frame_floor_is_the_blob_studys() -> None:
+    assert len(BEARINGS_DEG) == cli.BLOB_MIN_FRAMES
