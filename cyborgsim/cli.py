@@ -15,7 +15,7 @@ from typing import NoReturn
 from cyborgsim import interrupts
 from cyborgsim.constants import SCENARIO_DIR
 from cyborgsim.outputs import default_out_dir, staged_output, write_json
-from cyborgsim.schema import ScenarioError
+from cyborgsim.schema import ScenarioError, one_line
 
 SEED_MAX = 2**31 - 1  # as a scenario's seed and cohort_seed
 BLOB_MIN_FRAMES = 5  # one frame per bearing (studies.blob.BEARINGS_DEG): the study's floor
@@ -240,10 +240,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         summary = handlers[args.command](args)
     except (ScenarioError, FileExistsError) as err:
-        print(f"error: {err}", file=sys.stderr)
+        print(f"error: {one_line(str(err))}", file=sys.stderr)
         return 2
     except OSError as err:  # a file that cannot be read or written: one line, not a traceback
-        print(f"error: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
+        print(one_line(f"error: {err.filename or ''}: {err.strerror or err}"), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

@@ -11,8 +11,17 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 
+def one_line(text: str) -> str:
+    """``text`` with every non-printable character (line breaks included) escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 class ScenarioError(ValueError):
-    """A scenario file that cannot be used; the message is one line for the user."""
+    """A scenario file that cannot be used; the message is one line for the user (characters
+    from the file that would break the line are escaped)."""
+
+    def __init__(self, message: str):
+        super().__init__(one_line(message))
 
 
 @dataclasses.dataclass(frozen=True)
