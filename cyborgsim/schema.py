@@ -155,10 +155,11 @@ def validate(where: str, data: Mapping[str, Any], section: Section, prefix: str 
 
 
 def checked(where: str, key: str, build: Callable[[], Any]) -> Any:
-    """Run a constructor that may raise ValueError and turn it into a ScenarioError."""
+    """Run a constructor of values from the file that may raise ValueError or TypeError (a
+    value of the wrong type) and turn it into a ScenarioError."""
     try:
         return build()
     except ScenarioError:
         raise
-    except ValueError as err:
+    except (ValueError, TypeError) as err:
         raise ScenarioError(f"{where}: key '{key}': {err}") from None
