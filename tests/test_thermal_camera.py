@@ -206,8 +206,14 @@ def test_insect_camera_resolves_and_never_sees_the_insect() -> None:
 def test_config_validation_names_the_allowed() -> None:
     with pytest.raises(ValueError, match="frame_rate_hz must be in"):
         ThermalCameraConfig(frame_rate_hz=0.0)
-    with pytest.raises(ValueError, match=r"unknown field\(s\) netd; allowed: resolution_px"):
+    with pytest.raises(ValueError, match=r"unknown key 'netd'; allowed keys here: .*resolution_px"):
         ThermalCameraConfig.from_mapping({"netd": 0.1})
+    with pytest.raises(ValueError, match="'frame_rate_hz' = 'fast' has the wrong type"):
+        ThermalCameraConfig.from_mapping({"frame_rate_hz": "fast"})
+    with pytest.raises(ValueError, match=r"'resolution_px' = 32\.5 must be an integer"):
+        ThermalCameraConfig.from_mapping({"resolution_px": 32.5})
+    with pytest.raises(ValueError, match="resolution_px must be in"):
+        ThermalCameraConfig(resolution_px=100000)  # each frame would trace 10^11 rays
     assert ThermalCameraConfig.from_mapping({"visible_groups": [0]}).visible_groups == (0,)
     with pytest.raises(ValueError, match="may not include 1 or 2"):
         ThermalCameraConfig(visible_groups=(0, 2))
