@@ -14,7 +14,7 @@ from typing import NoReturn
 
 from cyborgsim import interrupts
 from cyborgsim.constants import SCENARIO_DIR
-from cyborgsim.outputs import default_out_dir, staged_output, write_json
+from cyborgsim.outputs import default_out_dir, resumable_output, staged_output, write_json
 from cyborgsim.schema import ScenarioError, one_line
 
 SEED_MAX = 2**31 - 1  # as a scenario's seed and cohort_seed
@@ -28,9 +28,9 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
     "response": ("stimulated linear/angular and natural speeds of the cohort against SPEC "
                  "section 6", {"seed": 0, "insects": 4, "trials": 20}),
     "natural": ("natural-walk state machine parameters recovered from simulated walks",
-                {"seed": 0, "minutes": 30.0, "insects": 4, "jobs": None}),
+                {"seed": 0, "minutes": 30.0, "insects": 4, "workers": None, "scheduler": None}),
     "wallbox": ("natural walks in a 1 m x 1 m walled box: real-time factor, time along walls",
-                {"seed": 0, "minutes": 10.0, "insects": 5, "jobs": None}),
+                {"seed": 0, "minutes": 10.0, "insects": 5, "workers": None, "scheduler": None}),
     "blob": ("blob-detection accuracy and thermal information vs distance",
              {"seed": 0, "frames": 200}),
     "imu2d": ("IMU-only localization error on a flat 8 m x 12 m arena",
@@ -38,7 +38,13 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
     "imu3d": ("IMU-only localization error with a 7.9 deg slope",
               {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0}),
 }
-STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "jobs", "frames")
+STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "workers", "scheduler",
+                 "frames")
+# Studies whose trials run on cyborgsim.studies.runner: --workers, --scheduler, resumable --out.
+RUNNER_STUDIES = ("natural", "wallbox")
+
+
+_DEFAULT_TEXT = {"workers": "one per core", "scheduler": "embedded cluster"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -91,7 +97,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="override the scenario's `seed` (sensor noise and behaviour streams; "
                         "the animals come from each insect's `cohort_seed`)")
     lines = [textwrap.fill(f"{name:9s} {text}; options: " + (", ".join(
-        f"--{k} {'one per core' if v is None else v}" for k, v in opts.items()) or "none"),
+        f"--{k} {_DEFAULT_TEXT.get(k, v)}" for k, v in opts.items()) or "none"),
         width=96, initial_indent="  ", subsequent_indent=" " * 12)
         for name, (text, opts) in STUDIES.items()]
     p = sub.add_parser(
@@ -105,7 +111,11 @@ def _parser() -> argparse.ArgumentParser:
                                       "streams of the run.", width=96))
     p.add_argument("name", choices=tuple(STUDIES), metavar="NAME",
                    help="one of " + ", ".join(STUDIES))
-    p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
+    p.add_argument("--out", type=Path,
+                   help="output folder (default: a new one under runs/); for " +
+                        ", ".join(RUNNER_STUDIES) + " an interrupted run keeps its finished "
+                        "trials in OUT.partial, and the same command with the same --out "
+                        "resumes there")
     p.add_argument("--seed", type=_number(int, 0, SEED_MAX),
                    help="cohort and random-stream seed (default 0)")
     p.add_argument("--insects", type=_number(int, 1, 1000), help="insects (cohort size)")
@@ -116,9 +126,12 @@ def _parser() -> argparse.ArgumentParser:
                    help="imu2d/imu3d: longest trial, s")
     p.add_argument("--minutes", type=_number(float, 0.0, 1440.0, exclusive_low=True),
                    help="natural, wallbox: simulated minutes per insect")
-    p.add_argument("--jobs", type=_number(int, 1, 1024),
-                   help="natural, wallbox: worker processes (default: one per insect, at most "
-                        "one per CPU core)")
+    p.add_argument("--workers", type=_number(int, 1, 1024),
+                   help=", ".join(RUNNER_STUDIES) + ": worker processes of the embedded Dask "
+                        "cluster (default: one per CPU core)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help=", ".join(RUNNER_STUDIES) + ": run the trials on the existing Dask "
+                        "cluster whose scheduler is at ADDRESS (e.g. tcp://host:8786)")
     p.add_argument("--frames", type=_number(int, BLOB_MIN_FRAMES, 100000),
                    help="blob: noisy frames per distance")
     p = sub.add_parser("bench", help="speed benchmarks; writes summary.json")
@@ -172,6 +185,8 @@ def _run_study(args: argparse.Namespace) -> dict:
     o = _study_options(args)
     out = args.out or default_out_dir(f"study-{args.name}")
     _check_out(out)
+    if args.name in RUNNER_STUDIES:
+        return _run_runner_study(args, out, o)
     with staged_output(out) as staging:
         if args.name == "gait":
             from cyborgsim.studies.gait import run_gait_study
@@ -181,17 +196,6 @@ def _run_study(args: argparse.Namespace) -> dict:
             from cyborgsim.studies.response import run_response_study
 
             summary = run_response_study(staging, o["insects"], o["trials"], o["seed"])
-        elif args.name == "natural":
-            from cyborgsim.studies.natural import run_natural_study
-
-            summary = run_natural_study(staging, minutes=o["minutes"], seed=o["seed"],
-                                        insects=o["insects"], jobs=o["jobs"])
-        elif args.name == "wallbox":
-            from cyborgsim.studies.natural import run_wall_check
-
-            summary = run_wall_check(o["minutes"], o["seed"], o["insects"], o["jobs"])
-            with interrupts.signals_deferred():
-                write_json(staging / "summary.json", summary)
         elif args.name in ("imu2d", "imu3d"):
             from cyborgsim.studies import imu
 
@@ -202,6 +206,36 @@ def _run_study(args: argparse.Namespace) -> dict:
 
             summary = run_blob_study(staging, frames_per_distance=o["frames"], seed=o["seed"])
     print(f"wrote {out}")
+    return summary
+
+
+def _run_runner_study(args: argparse.Namespace, out: Path, o: dict[str, object]) -> dict:
+    """A study on the runner: its trial files survive an interruption in ``out``.partial, and
+    the same command with the same ``--out`` resumes there (cyborgsim.outputs.resumable_output)."""
+    from cyborgsim.studies.runner import RunnerConfig
+
+    if o["workers"] is not None and o["scheduler"] is not None:
+        raise ScenarioError("--workers applies to the embedded cluster only; the cluster at "
+                            "--scheduler has the workers it was started with")
+    runner = RunnerConfig(workers=o["workers"], scheduler=o["scheduler"])
+    with resumable_output(out, f"study {args.name}") as stage:
+        if stage.resumed:
+            print(f"resuming in {stage.path}", file=sys.stderr)
+        if args.name == "natural":
+            from cyborgsim.studies.natural import run_natural_study
+
+            summary = run_natural_study(stage.path, minutes=o["minutes"], seed=o["seed"],
+                                        insects=o["insects"], runner=runner)
+        else:
+            from cyborgsim.studies.natural import run_wall_check
+
+            summary = run_wall_check(stage.path / "trials", o["minutes"], o["seed"],
+                                     o["insects"], runner)
+            with interrupts.signals_deferred():
+                write_json(stage.path / "summary.json", summary)
+        stage.finished = not summary.get("interrupted")
+    if stage.finished:
+        print(f"wrote {out}")
     return summary
 
 
