@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -261,3 +262,37 @@ def restore_signals() -> None:
 
 def test_cli_frame_floor_is_the_blob_studys() -> None:
     assert len(BEARINGS_DEG) == cli.BLOB_MIN_FRAMES
+
+
+def test_second_signal_while_writing_is_deferred_and_the_output_complete(
+        tmp_path: Path, monkeypatch, capsys, restore_signals: None) -> None:
+    """Deterministic form of the row second-signal-while-writing: SIGINT during the third
+    control step, SIGTERM while the trajectory is being written."""
+    from cyborgsim import runs
+    from cyborgsim.simulation import Simulation
+
+    step, write_csv = Simulation.step, runs.write_csv
+
+    def step_then_sigint(sim: Simulation):
+        samples = step(sim)
+        if sim.time_s > 0.025:
+            os.kill(os.getpid(), signal.SIGINT)
+        return samples
+
+    def sigterm_then_write(*args, **kwargs) -> None:
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.01)  # the handler runs here, inside the deferred write
+        write_csv(*args, **kwargs)
+
+    monkeypatch.setattr(Simulation, "step", step_then_sigint)
+    monkeypatch.setattr(runs, "write_csv", sigterm_then_write)
+    (tmp_path / "s.toml").write_text(LONG)
+    code = cli.main(["scenario", str(tmp_path / "s.toml"), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 130 and "SIGTERM received: finishing the output first" in err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["duration_s"] == pytest.approx(0.02)
+    rows = (tmp_path / "out" / "trajectory.csv").read_text().splitlines()
+    assert len(rows) == 1 + 3  # header, t = 0 and the two steps recorded before the SIGINT
+    assert (tmp_path / "out" / "path.png").stat().st_size > 1000
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "s.toml"]
