@@ -16,6 +16,7 @@ import contextlib
 import signal
 import sys
 from collections.abc import Iterator
+from types import FrameType
 
 _received: list[int] = []  # signals received, in order
 _deferring = 0  # depth of nested signals_deferred() blocks
@@ -25,20 +26,45 @@ class Terminated(KeyboardInterrupt):
     """Raised by SIGTERM: handled like Ctrl-C, reported with exit code 143."""
 
 
-def _handler(signum: int, frame: object) -> None:
+_retry: list[int] = []  # a signal to raise again shortly (it came inside the import system)
+RETRY_S = 0.02
+
+
+def _handler(signum: int, frame: FrameType | None) -> None:
     _received.append(signum)
+    _stop(signum, frame)
+
+
+def _stop(signum: int, frame: FrameType | None) -> None:
     if _deferring:
         print(f"{signal.Signals(signum).name} received: finishing the output first",
               file=sys.stderr)
         return
+    if frame is not None and frame.f_code.co_filename.startswith("<frozen importlib"):
+        # An exception raised in the import system's lock callbacks is printed and ignored
+        # ("Exception ignored in ..."): raise it a moment later, outside them.
+        _retry[:] = [signum]
+        signal.setitimer(signal.ITIMER_REAL, RETRY_S)
+        return
     raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
 
 
+def _alarm(signum: int, frame: FrameType | None) -> None:
+    if _retry:
+        _stop(_retry.pop(), frame)
+
+
 def install() -> None:
-    """Route SIGINT and SIGTERM to ``_handler`` (main thread only, as Python requires)."""
-    _received.clear()
+    """Route SIGINT and SIGTERM to ``_handler`` (main thread only, as Python requires); SIGALRM
+    serves to raise a signal again that arrived inside the import system. Signals already
+    received are forgotten unless the handlers are installed already (``python -m
+    cyborgsim`` installs them before its imports, and the CLI's ``main`` again)."""
+    if signal.getsignal(signal.SIGINT) is not _handler:
+        _received.clear()
+        _retry.clear()
     signal.signal(signal.SIGINT, _handler)
     signal.signal(signal.SIGTERM, _handler)
+    signal.signal(signal.SIGALRM, _alarm)
 
 
 @contextlib.contextmanager

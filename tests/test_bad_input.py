@@ -190,6 +190,12 @@ CASES = [
     Case("response-sigint-keeps-finished-trials", {},
          ["study", "response", "--insects", "2", "--out", "{tmp}/out"], 130, ("wrote",),
          signals=((5.0, signal.SIGINT),), kept=True),
+    Case("blob-sigterm-keeps-finished-distances", {},
+         ["study", "blob", "--frames", "400", "--out", "{tmp}/out"], 143, ("interrupted",),
+         signals=((4.0, signal.SIGTERM),), kept=True),
+    Case("imu2d-sigint-keeps-finished-trials", {},
+         ["study", "imu2d", "--insects", "1", "--trials", "1", "--out", "{tmp}/out"], 130,
+         ("interrupted",), signals=((6.0, signal.SIGINT),), kept=True),
 ]
 
 
@@ -253,8 +259,8 @@ def test_bad_input_and_interruptions(case: Case, tmp_path: Path, capsys,
 
 @pytest.fixture
 def restore_signals() -> None:
-    """``cli.main`` installs its SIGINT/SIGTERM handlers: put pytest's back afterwards."""
-    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    """``cli.main`` installs its SIGINT/SIGTERM/SIGALRM handlers: put pytest's back."""
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM)}
     yield
     for s, handler in saved.items():
         signal.signal(s, handler)

@@ -197,7 +197,7 @@ def _run_cli(path: Path, out: Path, capsys) -> None:
 @given(content=files, full_run=st.integers(0, 3))
 def test_any_scenario_file_runs_or_is_one_line_exit_2(content: bytes, full_run: int,
                                                       capsys) -> None:
-    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM)}
     folder = Path(tempfile.mkdtemp(prefix="fuzz-"))
     try:
         path = folder / "s.toml"

@@ -31,6 +31,7 @@ from matplotlib.figure import Figure
 from scipy import ndimage
 
 from controllers.blob import Blob, detect_blob, outdoor_rule, thermal_info_pct
+from cyborgsim.interrupts import signals_deferred
 from cyborgsim.thermal.camera import ThermalCamera, ThermalCameraConfig
 from cyborgsim.thermal.objects import add_thermal_object
 from cyborgsim.thermal.rig import add_camera_rig, set_rig_pose
@@ -142,40 +143,56 @@ def run_blob_study(
     camera = ThermalCamera(scene, f"{RIG}_camera", ThermalCameraConfig(), backend=backend,
                            rng=np.random.default_rng(seed), camera_seed=seed)
     rows, examples = [], []
-    for k, dist in enumerate(distances_m):
-        radiance, coverage = [], []
-        for bearing in bearings_deg:
-            set_rig_pose(model, data, RIG, (front_m + dist, 0.0, CAMERA_HEIGHT_M),
-                         math.pi - math.radians(bearing))
-            radiance.append(camera.radiance_frame(model, data, 0.0))
-            coverage.append(camera.coverage(model, data, person_geoms) > 0.0)
-        correct = on_person = outdoor = 0
-        info = []
-        for i in range(frames_per_distance):
-            j = i % len(bearings_deg)
-            frame = camera.read_sensor(radiance[j])
-            blob = detect_blob(frame)
-            region = hottest_region(frame)
-            if blob.found:
-                correct += bool(region[blob.v - 1, blob.u - 1])
-                on_person += bool(coverage[j][blob.v - 1, blob.u - 1])
-            outdoor += outdoor_rule(frame, blob).passed
-            info.append(thermal_info_pct(frame))
-            if i == k % len(bearings_deg):
-                examples.append((dist, bearings_deg[j], frame, blob, region))
-        n = frames_per_distance
-        rows.append({
-            "distance_m": dist,
-            "accuracy": correct / n,
-            "person_hit_rate": on_person / n,
-            "thermal_info_pct": float(np.mean(info)),
-            "thermal_info_pct_sd": float(np.std(info)),
-            "outdoor_rule_pass_rate": outdoor / n,
-            "n_frames": n,
-        })
-    _plot_vs_distance(rows, out_dir / "blob_vs_distance.png")
-    _plot_examples(examples, out_dir / "example_frames.png")
+    interrupted = False
+    try:
+        for k, dist in enumerate(distances_m):
+            radiance, coverage = [], []
+            for bearing in bearings_deg:
+                set_rig_pose(model, data, RIG, (front_m + dist, 0.0, CAMERA_HEIGHT_M),
+                             math.pi - math.radians(bearing))
+                radiance.append(camera.radiance_frame(model, data, 0.0))
+                coverage.append(camera.coverage(model, data, person_geoms) > 0.0)
+            correct = on_person = outdoor = 0
+            info = []
+            for i in range(frames_per_distance):
+                j = i % len(bearings_deg)
+                frame = camera.read_sensor(radiance[j])
+                blob = detect_blob(frame)
+                region = hottest_region(frame)
+                if blob.found:
+                    correct += bool(region[blob.v - 1, blob.u - 1])
+                    on_person += bool(coverage[j][blob.v - 1, blob.u - 1])
+                outdoor += outdoor_rule(frame, blob).passed
+                info.append(thermal_info_pct(frame))
+                if i == k % len(bearings_deg):
+                    examples.append((dist, bearings_deg[j], frame, blob, region))
+            n = frames_per_distance
+            rows.append({
+                "distance_m": dist,
+                "accuracy": correct / n,
+                "person_hit_rate": on_person / n,
+                "thermal_info_pct": float(np.mean(info)),
+                "thermal_info_pct_sd": float(np.std(info)),
+                "outdoor_rule_pass_rate": outdoor / n,
+                "n_frames": n,
+            })
+    except KeyboardInterrupt:  # keep the finished distances
+        interrupted = True
+    with signals_deferred():
+        return _write(out_dir, rows, examples, camera, interrupted, t_start, ambient_c,
+                      bearings_deg, frames_per_distance, seed)
+
+
+def _write(out_dir: Path, rows: list[dict], examples: list, camera: ThermalCamera,
+           interrupted: bool, t_start: float, ambient_c: float,
+           bearings_deg: tuple[float, ...], frames_per_distance: int, seed: int) -> dict:
+    """Write the summary and plots of the distances done."""
+    if rows:
+        _plot_vs_distance(rows, out_dir / "blob_vs_distance.png")
+    if len(examples) > 1:  # one panel per distance; a single one is no comparison
+        _plot_examples(examples, out_dir / "example_frames.png")
     summary = {
+        "interrupted": interrupted,
         "protocol": {
             "ambient_c": ambient_c,
             "camera_height_m": CAMERA_HEIGHT_M,

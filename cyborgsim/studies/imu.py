@@ -37,6 +37,7 @@ from controllers.localization import (
 from controllers.schedule import RandomSteering
 from controllers.waypoints import WaypointFollower
 from cyborgsim.insect import InsectProfile, cohort, save_profiles
+from cyborgsim.interrupts import signals_deferred
 from cyborgsim.outputs import write_json
 from cyborgsim.scenario import SCHEMA, Scenario
 from cyborgsim.schema import validate
@@ -274,54 +275,70 @@ def _study(out_dir: Path, kind: str, n_insects: int, trials: int, seed: int,
     profiles: list[InsectProfile] = cohort(n_insects, seed)
     surface = "floor" if kind == "2d" else "slope"
     calibrations, results = {}, []
-    for k, profile in enumerate(profiles):
-        try:
-            calibration = calibrate(k, seed, surface)
-        except CalibrationError as err:
-            raise RuntimeError(f"calibration of {profile.name} failed: {err}") from err
-        calibrations[profile.name] = calibration
-        for name in ("plain", "improved"):
-            profile = profile.with_imu_gain(name, surface, calibration[name]["gain"])
-        profiles[k] = profile
-        for trial in range(trials):
-            trial_seed = seed * 1000 + 10 * k + trial
-            rng = np.random.default_rng(trial_seed)
-            if kind == "2d":
-                data = {"name": "imu2d", "duration_s": duration_s, "seed": trial_seed,
-                        "arena": {"size_m": list(ARENA_2D_M), "boxes": _obstacles(seed)},
-                        "insects": [_insect(k, 0.0, 0.0, float(rng.uniform(0, 360)),
-                                            "natural")]}
-                controller = RandomSteering(trial_seed)
-            else:
-                x0 = RAMP["x_start_m"] - 0.3
-                data = {"name": "imu3d", "duration_s": duration_s, "seed": trial_seed,
-                        "arena": {"size_m": [8.0, 4.0], "ramp": dict(RAMP)},
-                        "insects": [_insect(k, x0, 0.0, 0.0, "natural", tracking=True)]}
-                lateral = float(rng.uniform(0.2, 0.4))
-                controller = WaypointFollower([(-0.8, 0.0), (0.2, lateral), (1.2, -lateral),
-                                               (2.2, 0.0)])
-            samples, truth = record(_scenario(f"imu{kind}", data), controller)
-            mode = "2d" if kind == "2d" else "3d"
-            tracks = run_estimators(samples, truth, calibration, mode)
-            dims = 2 if kind == "2d" else 3
-            results.append({"insect": profile.name, "trial": trial, "_truth": truth,
-                            "_tracks": tracks,
-                            "estimators": _trial_rows(tracks, truth, dims),
-                            "duration_s": float(truth[-1, 0])})
+    interrupted = False
+    try:
+        for k, profile in enumerate(profiles):
+            try:
+                calibration = calibrate(k, seed, surface)
+            except CalibrationError as err:
+                raise RuntimeError(f"calibration of {profile.name} failed: {err}") from err
+            calibrations[profile.name] = calibration
+            for name in ("plain", "improved"):
+                profile = profile.with_imu_gain(name, surface, calibration[name]["gain"])
+            profiles[k] = profile
+            for trial in range(trials):
+                trial_seed = seed * 1000 + 10 * k + trial
+                rng = np.random.default_rng(trial_seed)
+                if kind == "2d":
+                    data = {"name": "imu2d", "duration_s": duration_s, "seed": trial_seed,
+                            "arena": {"size_m": list(ARENA_2D_M), "boxes": _obstacles(seed)},
+                            "insects": [_insect(k, 0.0, 0.0, float(rng.uniform(0, 360)),
+                                                "natural")]}
+                    controller = RandomSteering(trial_seed)
+                else:
+                    x0 = RAMP["x_start_m"] - 0.3
+                    data = {"name": "imu3d", "duration_s": duration_s, "seed": trial_seed,
+                            "arena": {"size_m": [8.0, 4.0], "ramp": dict(RAMP)},
+                            "insects": [_insect(k, x0, 0.0, 0.0, "natural", tracking=True)]}
+                    lateral = float(rng.uniform(0.2, 0.4))
+                    controller = WaypointFollower([(-0.8, 0.0), (0.2, lateral), (1.2, -lateral),
+                                                   (2.2, 0.0)])
+                samples, truth = record(_scenario(f"imu{kind}", data), controller)
+                mode = "2d" if kind == "2d" else "3d"
+                tracks = run_estimators(samples, truth, calibration, mode)
+                dims = 2 if kind == "2d" else 3
+                results.append({"insect": profile.name, "trial": trial, "_truth": truth,
+                                "_tracks": tracks,
+                                "estimators": _trial_rows(tracks, truth, dims),
+                                "duration_s": float(truth[-1, 0])})
+    except KeyboardInterrupt:  # keep the finished trials
+        interrupted = True
+    with signals_deferred():
+        return _write(out_dir, kind, n_insects, trials, duration_s, profiles, calibrations,
+                      results, interrupted)
+
+
+def _write(out_dir: Path, kind: str, n_insects: int, trials: int, duration_s: float,
+           profiles: list[InsectProfile], calibrations: dict, results: list[dict],
+           interrupted: bool) -> dict:
+    surface = "floor" if kind == "2d" else "slope"
     summary = {
+        "interrupted": interrupted,
+        "trials_done": len(results),
         "protocol": {"insects": n_insects, "trials_per_insect": trials, "surface": surface,
                      "duration_s": duration_s, "calibration_s": 5.0, "check_walk_s": 60.0},
-        **_aggregate(results, with_z=kind == "3d"),
+        **(_aggregate(results, with_z=kind == "3d") if results else {}),
         "calibration": calibrations,
         "calibration_check_error_pct_max": {
             name: max(c[name]["check_distance_error_pct"] for c in calibrations.values())
-            for name in ("plain", "improved")},
+            for name in ("plain", "improved")} if calibrations else None,
         "trial_durations_s": [r["duration_s"] for r in results],
     }
     write_json(out_dir / "summary.json", summary)
     save_profiles(out_dir / "profiles.json", profiles)
-    _plot(out_dir, results, 2 if kind == "2d" else 3, 5.0 if kind == "2d" else 10.0,
-          f"IMU {kind.upper()}")
+    if results:
+        _plot(out_dir, results, 2 if kind == "2d" else 3, 5.0 if kind == "2d" else 10.0,
+              f"IMU {kind.upper()}")
     return summary
 
 
