@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib
 import json
 import sys
 import tempfile
@@ -187,6 +188,9 @@ def _run_study(args: argparse.Namespace) -> dict:
     _check_out(out)
     if args.name in RUNNER_STUDIES:
         return _run_runner_study(args, out, o)
+    # Import the study before its output folder exists (a Ctrl-C while importing leaves none).
+    importlib.import_module("cyborgsim.studies." + ("imu" if args.name in ("imu2d", "imu3d")
+                                                    else args.name))
     with staged_output(out) as staging:
         if args.name == "gait":
             from cyborgsim.studies.gait import run_gait_study
