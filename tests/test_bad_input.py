@@ -302,3 +302,19 @@ def test_second_signal_while_writing_is_deferred_and_the_output_complete(
     assert len(rows) == 1 + 3  # header, t = 0 and the two steps recorded before the SIGINT
     assert (tmp_path / "out" / "path.png").stat().st_size > 1000
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "s.toml"]
+
+
+def test_scenario_seed_flag_overrides_the_files_seed(tmp_path: Path, capsys,
+                                                     restore_signals: None) -> None:
+    (tmp_path / "s.toml").write_text(BASE)
+    imu = {}
+    for seed in (0, 7):
+        out = tmp_path / f"out{seed}"
+        assert cli.main(["scenario", str(tmp_path / "s.toml"), "--out", str(out), "--seed",
+                         str(seed)]) == 0
+        assert json.loads((out / "summary.json").read_text())["seed"] == seed
+        imu[seed] = (out / "trajectory.csv").read_text().splitlines()[2].split(",")[7:13]
+        profile = json.loads((out / "profiles.json").read_text())
+        imu[f"profile{seed}"] = profile
+    assert imu[0] != imu[7]  # new sensor noise
+    assert imu["profile0"] == imu["profile7"]  # the same animal (cohort_seed unchanged)
