@@ -173,6 +173,11 @@ CASES = [
          2, ("study gait does not take --seed",)),
     Case("frames-not-for-imu", {}, ["study", "imu2d", "--frames", "10", "--out", "{tmp}/out"],
          2, ("study imu2d does not take --frames", "--trials")),
+    Case("workers-not-for-gait", {}, ["study", "gait", "--workers", "2", "--out", "{tmp}/out"],
+         2, ("study gait does not take --workers",)),
+    Case("workers-with-scheduler", {}, ["study", "natural", "--workers", "2", "--scheduler",
+                                        "tcp://127.0.0.1:1", "--out", "{tmp}/out"], 2,
+         ("--workers applies to the embedded cluster only",)),
     Case("unknown-study", {}, ["study", "dance"], 2, ("invalid choice: 'dance'", "gait")),
     # --- interruptions (item 2, and item 3's clean-up after signals)
     Case("sigint-keeps-recording", {"s.toml": LONG}, SCEN, 130, ("interrupted",),
