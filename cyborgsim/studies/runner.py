@@ -6,12 +6,18 @@ processes: by default on an embedded ``LocalCluster`` (``workers`` processes, on
 or on an existing cluster (``scheduler``: its address, e.g. ``tcp://10.0.0.5:8786``).
 
 Each finished trial is written at once and atomically (a temporary file, then ``os.replace``) to
-``trial_dir/<key>.json``, with the trial function's name and the parameters it ran with. A rerun
-reuses a trial file only when both match; one made with other parameters, or one that cannot be
-read (corrupt, truncated), is computed again (the latter with a warning). So an interrupted
-study loses only the trials under way: Ctrl-C or SIGTERM stops the run, keeps what finished and
-returns ``interrupted=True``. Two runs writing to one trial folder at once are refused (the
-folder's lock, ``cyborgsim.outputs.OutputLock``).
+``trial_dir/<key>.json``, with the trial function's name and the parameters it ran with. A
+rerun reuses a trial file only when both match; one made with other parameters, or one that
+cannot be read (corrupt, truncated), is computed again (the latter with a warning). So an
+interrupted study loses only the trials under way: Ctrl-C or SIGTERM stops the run, keeps what
+finished and returns ``interrupted=True``. Two runs writing to one trial folder at once are
+refused (the folder's lock, ``cyborgsim.outputs.OutputLock``). Each run that computed trials
+adds its ``TrialResults.summary()`` (workers, trials computed and reused, wall-clock time) to
+``trial_dir/_runs.json``.
+
+Worker processes are started by ``spawn``: a script that calls ``run_trials`` must do so under
+``if __name__ == "__main__":`` (``python -m cyborgsim`` does). They ignore Ctrl-C, which the
+calling process handles.
 
 Trial files are Python's JSON, which keeps NaN and infinities (as ``NaN``, ``Infinity``), so a
 result read back from its file equals the one just computed; results are always handed back
@@ -23,6 +29,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import dataclasses
+import datetime
 import json
 import logging
 import os
@@ -31,6 +38,7 @@ import signal
 import socket
 import sys
 import time
+import uuid
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -41,6 +49,7 @@ from cyborgsim.schema import ScenarioError
 CONNECT_TIMEOUT_S = 5.0  # an existing scheduler that does not answer within this is an error
 TRIAL_FILE_FORMAT = 1
 KEY_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+RUN_LOG = "_runs.json"  # beside the trial files (no key starts with "_"): one entry per run
 
 
 class RunnerError(ScenarioError):
@@ -144,6 +153,8 @@ def run_trials(fn: Callable[[dict], dict], trials: Sequence[Trial], trial_dir: P
         ordered = {t.key: out.results[t.key] for t in trials if t.key in out.results}
         out.results = ordered
         out.wall_clock_s = time.perf_counter() - started
+        if out.recomputed:
+            _log_run(trial_dir / RUN_LOG, out, desc)
         return out
 
 
@@ -203,6 +214,21 @@ def _write_trial(path: Path, text: str) -> None:
             temp.unlink()
 
 
+def _log_run(path: Path, out: TrialResults, desc: str) -> None:
+    """Append this run's ``TrialResults.summary()`` (with its UTC start) to the folder's run
+    log, so that every run of a study, resumed ones too, says how many trials it computed
+    with how many workers in what time, whatever the study's own summary holds."""
+    try:
+        runs = json.loads(path.read_text())["runs"]
+    except (OSError, ValueError, KeyError, TypeError):
+        runs = []
+    finished = datetime.datetime.now(datetime.UTC)
+    start = finished - datetime.timedelta(seconds=out.wall_clock_s)
+    runs.append({"desc": desc, "started_utc": start.isoformat(timespec="seconds"),
+                 **out.summary()})
+    _write_trial(path, json.dumps({"runs": runs}, indent=1))
+
+
 def _call_trial(fn: Callable[[dict], dict], key: str, params: dict) -> tuple[str, float]:
     """Run in a worker: the result as JSON text (so that the worker finds what does not
     serialise) and the seconds it took."""
@@ -227,8 +253,10 @@ def _compute(fn: Callable[[dict], dict], pending: list[Trial], trial_dir: Path, 
             *bar, config.progress) as progress:
         out.workers = workers
         out.cluster_start_s = time.perf_counter() - started
-        futures = {client.submit(_call_trial, fn, t.key, t.params, key=f"trial-{t.key}",
-                                 pure=False): t for t in pending}
+        # Unique task keys: a shared scheduler must never take another run's trial for ours.
+        run_id = uuid.uuid4().hex
+        futures = {client.submit(_call_trial, fn, t.key, t.params, key=f"{t.key}-{run_id}"): t
+                   for t in pending}
         try:
             for future in as_completed(futures, loop=client.loop):
                 trial = futures[future]
@@ -266,7 +294,7 @@ def _client(config: RunnerConfig, pending: int) -> Iterator[tuple[object, int]]:
             finally:
                 client.close()
             return
-        workers = min(config.workers or os.cpu_count() or 1, pending)
+        workers = min(config.workers or len(os.sched_getaffinity(0)), pending)
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.ERROR,
                                preload=[__name__])
@@ -331,15 +359,21 @@ def _quiet_dask() -> Iterator[None]:
     for lg in loggers:
         lg.setLevel(logging.ERROR)
     try:
-        yield
+        with warnings.catch_warnings():
+            # The scheduler's HTTP server (no dashboard) moves off a busy port by itself.
+            warnings.filterwarnings("ignore", message="Port .* is already in use",
+                                    category=UserWarning)
+            yield
     finally:
         for lg, level in zip(loggers, levels, strict=True):
             lg.setLevel(level)
 
 
 def _progress_bar(total: int, done: int, desc: str, enabled: bool):
-    """Trials done of ``total`` with the time left, on stderr."""
+    """Trials done of ``total`` with the time left, on stderr (into a log file, not a
+    terminal: a line every 30 s at most)."""
     from tqdm import tqdm
 
     return tqdm(total=total, initial=done, desc=desc, unit="trial", file=sys.stderr,
-                disable=not enabled, dynamic_ncols=True, smoothing=0.1)
+                disable=not enabled, dynamic_ncols=True, smoothing=0.1,
+                mininterval=0.1 if sys.stderr.isatty() else 30.0)
