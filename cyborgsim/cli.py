@@ -59,7 +59,8 @@ def _number(kind: type, low: float, high: float, exclusive_low: bool = False
             ) -> Callable[[str], int | float]:
     """An argparse type: ``kind`` (int or float) in [low, high] (low excluded if asked)."""
     noun = "an integer" if kind is int else "a number"
-    allowed = f"{noun} {'>' if exclusive_low else '>='} {low:g} and <= {high:g}"
+    shown = (lambda v: str(int(v))) if kind is int else (lambda v: f"{v:g}")
+    allowed = f"{noun} {'>' if exclusive_low else '>='} {shown(low)} and <= {shown(high)}"
 
     def parse(text: str) -> int | float:
         try:
