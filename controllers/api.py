@@ -30,6 +30,12 @@ DEFAULT_AMPLITUDE_V = 2.0
 DEFAULT_PULSE_FREQUENCY_HZ = 50.0
 DEFAULT_DURATION_S = 0.5
 
+# What the backpack's four-channel stimulator can deliver (the world checks commands against
+# these, ``cyborgsim.stimulation.HARDWARE``; on-board programs clamp to them).
+STIMULATOR_AMPLITUDE_V = (0.0, 5.0)
+STIMULATOR_PULSE_FREQUENCY_HZ = (1.0, 200.0)
+STIMULATOR_DURATION_S = (0.01, 5.0)
+
 
 @dataclass(frozen=True)
 class StimulationCommand:

@@ -1,10 +1,10 @@
-"""Predictive-feedback waypoint follower (SPEC section 5), using the external tracking pose.
+"""Waypoint follower (SPEC section 5) on the external tracking pose.
 
-Each decision: heading error theta between the insect's heading and the bearing to the
-current waypoint, distance D. |theta| < 20 deg -> both cerci (run forward); otherwise the
-cercus that turns the insect toward the waypoint (right cercus -> it turns left, left cercus
--> it turns right). D < 10 cm -> arrived, next waypoint. A new pulse train is started only
-when the previous one has ended, so the stimulator is never restarted mid-train.
+Visits waypoints in order; D < 10 cm -> arrived, next waypoint. The stimulus each decision is
+chosen by :class:`controllers.navigation.Steering`: ``mode = "plain"`` is the SPEC rule on
+the heading measured now, ``"predictive"`` adds the on-board learned latency and turn rate
+(see that module). A new pulse train starts only when the previous one has ended, arrivals
+included, so the stimulator is never restarted mid-train.
 """
 
 from __future__ import annotations
@@ -17,25 +17,12 @@ from controllers.api import (
     DEFAULT_AMPLITUDE_V,
     DEFAULT_DURATION_S,
     DEFAULT_PULSE_FREQUENCY_HZ,
-    Channel,
     Observation,
     StimulationCommand,
 )
+from controllers.navigation import Steering, SteeringParams, steer, wrap_angle
 
-
-def wrap_angle(angle_rad: float) -> float:
-    """Angle in [-pi, pi)."""
-    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def steer(heading_rad: float, x_m: float, y_m: float, target: tuple[float, float],
-          heading_tolerance_rad: float) -> Channel:
-    """The stimulus that brings the insect toward ``target`` (SPEC section 5 rule)."""
-    bearing = math.atan2(target[1] - y_m, target[0] - x_m)
-    error = wrap_angle(bearing - heading_rad)  # > 0: the target is to the left
-    if abs(error) < heading_tolerance_rad:
-        return Channel.BOTH
-    return Channel.RIGHT if error > 0 else Channel.LEFT
+__all__ = ["SpeedTracker", "WaypointFollower", "WaypointParams", "steer", "wrap_angle"]
 
 
 @dataclass(frozen=True)
@@ -45,6 +32,35 @@ class WaypointParams:
     amplitude_v: float = DEFAULT_AMPLITUDE_V
     pulse_frequency_hz: float = DEFAULT_PULSE_FREQUENCY_HZ
     duration_s: float = DEFAULT_DURATION_S
+    mode: str = "plain"  # "plain" or "predictive" (controllers.navigation)
+
+    def steering(self) -> SteeringParams:
+        return SteeringParams(mode=self.mode, heading_tolerance_deg=self.heading_tolerance_deg,
+                              amplitude_v=self.amplitude_v,
+                              pulse_frequency_hz=self.pulse_frequency_hz,
+                              duration_s=self.duration_s)
+
+
+class SpeedTracker:
+    """Ground speed (m/s) from successive tracked positions, smoothed over ``tau_s``."""
+
+    def __init__(self, tau_s: float = 0.5):
+        self.tau_s = tau_s
+        self.reset()
+
+    def reset(self) -> None:
+        self.speed_mps = 0.0
+        self._last: tuple[float, float, float] | None = None
+
+    def update(self, t_s: float, x_m: float, y_m: float) -> float:
+        if not (math.isfinite(t_s) and math.isfinite(x_m) and math.isfinite(y_m)):
+            return self.speed_mps
+        if self._last is not None and t_s > self._last[0]:
+            dt = t_s - self._last[0]
+            v = math.hypot(x_m - self._last[1], y_m - self._last[2]) / dt
+            self.speed_mps += (v - self.speed_mps) * (1.0 - math.exp(-dt / self.tau_s))
+        self._last = (t_s, x_m, y_m)
+        return self.speed_mps
 
 
 class WaypointFollower:
@@ -56,33 +72,32 @@ class WaypointFollower:
             raise ValueError("need at least one waypoint")
         self.waypoints_m = [(float(x), float(y)) for x, y in waypoints_m]
         self.params = params or WaypointParams()
+        self.steering = Steering(self.params.steering())
+        self.speed = SpeedTracker()
         self.reset()
 
     def reset(self) -> None:
         self.index = 0
         self.arrival_times_s: list[float] = []
-        self._busy_until_s = -math.inf
+        self.steering.reset()
+        self.speed.reset()
 
     @property
     def done(self) -> bool:
         return self.index >= len(self.waypoints_m)
 
     def step(self, obs: Observation) -> StimulationCommand | None:
+        self.steering.observe(obs.imu)
         pose = obs.tracking
         if pose is None or self.done:
             return None
-        p = self.params
+        speed = self.speed.update(obs.t_s, pose.x_m, pose.y_m)
         target = self.waypoints_m[self.index]
-        if math.hypot(target[0] - pose.x_m, target[1] - pose.y_m) < p.arrival_radius_m:
+        if math.hypot(target[0] - pose.x_m, target[1] - pose.y_m) < self.params.arrival_radius_m:
             self.arrival_times_s.append(obs.t_s)
             self.index += 1
-            self._busy_until_s = -math.inf
             if self.done:
                 return None
             target = self.waypoints_m[self.index]
-        if obs.t_s < self._busy_until_s:
-            return None
-        channel = steer(pose.yaw_rad, pose.x_m, pose.y_m, target,
-                        math.radians(p.heading_tolerance_deg))
-        self._busy_until_s = obs.t_s + p.duration_s
-        return StimulationCommand(channel, p.amplitude_v, p.pulse_frequency_hz, p.duration_s)
+        return self.steering.toward_point(obs.t_s, pose.x_m, pose.y_m, pose.yaw_rad, target,
+                                          speed)

@@ -80,7 +80,9 @@ SCHEMA = Section({
         "camera": Field(bool, False),  # the backpack's thermal camera delivers frames
         "cpg": CPG_SECTION,
         "controller": Section({
-            "kind": Field(str, "none", choices=("none", "waypoints")),
+            "kind": Field(str, "none", choices=("none", "waypoints", "oven_tracking",
+                                                "oven_imu")),
+            "mode": Field(str, "plain", choices=("plain", "predictive")),  # steering rule
             "waypoints_m": Field("points", [[0.0, 0.0]], -50.0, 50.0),
             "arrival_radius_m": Field(float, 0.10, 0.0, 5.0, exclusive_minimum=True),
             "heading_tolerance_deg": Field(float, 20.0, 0.0, 180.0, exclusive_minimum=True),
@@ -222,9 +224,13 @@ def load(name_or_path: str, schema: Section = SCHEMA) -> Scenario:
                                 f"({insect['x_m']}, {insect['y_m']}) is outside the arena; "
                                 f"allowed: |x| < {half[0]}, |y| < {half[1]}")
     for i, insect in enumerate(data["insects"]):
-        if insect["controller"]["kind"] == "waypoints" and not insect["tracking"]:
-            raise ScenarioError(f"{path}: key 'insects[{i}].tracking': the waypoints "
+        kind = insect["controller"]["kind"]
+        if kind in ("waypoints", "oven_tracking") and not insect["tracking"]:
+            raise ScenarioError(f"{path}: key 'insects[{i}].tracking': the {kind} "
                                 f"controller needs external tracking; allowed: true")
+        if kind.startswith("oven_") and not insect["camera"]:
+            raise ScenarioError(f"{path}: key 'insects[{i}].camera': the {kind} "
+                                f"controller needs the thermal camera; allowed: true")
         if insect["profile_file"] and not Path(insect["profile_file"]).is_file():
             raise ScenarioError(f"{path}: key 'insects[{i}].profile_file': no such file "
                                 f"{insect['profile_file']!r}")

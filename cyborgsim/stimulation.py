@@ -24,6 +24,9 @@ import numpy as np
 from controllers.api import (
     DEFAULT_AMPLITUDE_V,
     DEFAULT_PULSE_FREQUENCY_HZ,
+    STIMULATOR_AMPLITUDE_V,
+    STIMULATOR_DURATION_S,
+    STIMULATOR_PULSE_FREQUENCY_HZ,
     Channel,
     StimulationCommand,
 )
@@ -35,9 +38,9 @@ from cyborgsim.locomotion import MotorGoal
 class StimulatorLimits:
     """What the backpack's four-channel stimulator can deliver."""
 
-    amplitude_v: tuple[float, float] = (0.0, 5.0)
-    pulse_frequency_hz: tuple[float, float] = (1.0, 200.0)
-    duration_s: tuple[float, float] = (0.01, 5.0)
+    amplitude_v: tuple[float, float] = STIMULATOR_AMPLITUDE_V
+    pulse_frequency_hz: tuple[float, float] = STIMULATOR_PULSE_FREQUENCY_HZ
+    duration_s: tuple[float, float] = STIMULATOR_DURATION_S
 
 
 HARDWARE = StimulatorLimits()
