@@ -10,7 +10,8 @@ from pathlib import Path
 from cyborgsim.outputs import default_out_dir, staged_output, write_json
 from cyborgsim.schema import ScenarioError
 
-STUDIES = ("gait", "response", "natural", "wallbox", "blob", "imu2d", "imu3d")
+STUDIES = ("gait", "response", "natural", "wallbox", "blob", "imu2d", "imu3d", "oven",
+           "steering")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -29,7 +30,8 @@ def _parser() -> argparse.ArgumentParser:
                         "wallbox (default 5): insects")
     p.add_argument("--trials", type=_positive_int,
                    help="response: trials per stimulus kind and insect (default 20); "
-                        "imu2d/imu3d: trials per insect (default 3)")
+                        "imu2d/imu3d: trials per insect (default 3); oven: trials per "
+                        "insect (default 10 tracking, 3 imu); steering: seeds (default 3)")
     p.add_argument("--duration", type=_positive_float, default=300.0,
                    help="imu2d/imu3d: longest trial, s")
     p.add_argument("--minutes", type=_positive_float,
@@ -40,6 +42,15 @@ def _parser() -> argparse.ArgumentParser:
                         "one per CPU core)")
     p.add_argument("--frames", type=_positive_int, default=200,
                    help="blob: noisy frames per distance")
+    p.add_argument("--variant", choices=("tracking", "imu", "both"), default="tracking",
+                   help="oven: navigation variant (both: same insects and seeds, side by side)")
+    p.add_argument("--mode", choices=("plain", "predictive"), default="predictive",
+                   help="oven: steering rule")
+    p.add_argument("--oven-c", type=_positive_float, default=36.0,
+                   help="oven: oven surface temperature, C")
+    p.add_argument("--workers", type=_positive_int,
+                   help="oven, steering: worker processes (default: one per core)")
+    p.add_argument("--scheduler", help="oven, steering: address of a running Dask scheduler")
     p = sub.add_parser("bench", help="speed benchmarks; writes summary.json")
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
     p.add_argument("--quick", action="store_true", help="shorter runs (less precise)")
@@ -107,6 +118,20 @@ def _run_study(args: argparse.Namespace) -> dict:
             run = imu.run_imu2d_study if args.name == "imu2d" else imu.run_imu3d_study
             summary = run(staging, args.insects or 3, args.trials or 3, args.seed,
                           args.duration)
+        elif args.name in ("oven", "steering"):
+            from cyborgsim.studies.runner import RunnerConfig
+
+            runner = RunnerConfig(workers=args.workers, scheduler=args.scheduler)
+            if args.name == "oven":
+                from cyborgsim.studies.oven import run_oven_study
+
+                summary = run_oven_study(staging, args.variant, args.insects or 3, args.trials,
+                                         args.seed, args.oven_c, args.mode, runner)
+            else:
+                from cyborgsim.studies.steering import run_steering_study
+
+                summary = run_steering_study(staging, args.insects or 3, args.trials or 3,
+                                             args.seed, runner)
         else:
             from cyborgsim.studies.blob import run_blob_study
 

@@ -89,6 +89,13 @@ SCHEMA = Section({
             "amplitude_v": Field(float, 2.0, 0.0, 5.0),
             "pulse_frequency_hz": Field(float, 50.0, 1.0, 200.0),
             "duration_s": Field(float, 0.5, 0.01, 5.0),
+            # oven_tracking / oven_imu (controllers.thermal_nav)
+            "step_m": Field(float, 1.5, 0.0, 10.0, exclusive_minimum=True),  # L
+            "dither_m": Field(float, 0.2, 0.0, 2.0, exclusive_minimum=True),  # dL
+            "stop_at_phase3": Field(bool, False),
+            # oven_imu: estimator gain; 0: the profile's "improved/floor" gain, calibrated by
+            # a 5 s free run when the profile has none
+            "imu_gain": Field(float, 0.0, 0.0, 1e6),
         }),
     }, many=True),
     "thermal": Section({

@@ -14,6 +14,7 @@ import dataclasses
 import numpy as np
 
 from controllers.api import Controller, ImuSample, Observation, TrackingPose
+from controllers.thermal_nav import ImuNavigator, ThermalNavParams, TrackingNavigator
 from controllers.waypoints import WaypointFollower, WaypointParams
 from cyborgsim.brain import Behaviour, InsectBrain, SteadyWalk
 from cyborgsim.cpg import CpgInput
@@ -25,6 +26,7 @@ from cyborgsim.thermal.camera import ThermalCamera, ThermalCameraConfig
 from cyborgsim.world import PhysicsWorld, quat_to_euler_zyx
 
 SETTLE_S = 0.5  # the insects stand this long before a run's clock starts
+IMU_GAIN_KEY = "improved/floor"  # the gain variant B's estimator uses (InsectProfile.imu_gains)
 
 
 def make_behaviour(kind: str, profile: InsectProfile, rng: np.random.Generator) -> Behaviour:
@@ -36,13 +38,27 @@ def make_behaviour(kind: str, profile: InsectProfile, rng: np.random.Generator) 
     return NaturalWalk(profile, rng)
 
 
-def make_controller(cfg: dict) -> Controller | None:
-    """The backpack program named by an ``[insects.controller]`` table."""
+def make_controller(insect: dict, profile: InsectProfile, seed: int = 0) -> Controller | None:
+    """The backpack program named by an insect's ``[insects.controller]`` table."""
+    cfg = insect["controller"]
     if cfg["kind"] == "none":
         return None
     params = WaypointParams(cfg["arrival_radius_m"], cfg["heading_tolerance_deg"],
-                            cfg["amplitude_v"], cfg["pulse_frequency_hz"], cfg["duration_s"])
-    return WaypointFollower([tuple(p) for p in cfg["waypoints_m"]], params)
+                            cfg["amplitude_v"], cfg["pulse_frequency_hz"], cfg["duration_s"],
+                            cfg["mode"])
+    if cfg["kind"] == "waypoints":
+        return WaypointFollower([tuple(p) for p in cfg["waypoints_m"]], params)
+    nav = ThermalNavParams(steering=params.steering(), step_m=cfg["step_m"],
+                           dither_m=cfg["dither_m"], arrival_radius_m=cfg["arrival_radius_m"],
+                           stop_at_phase3=cfg["stop_at_phase3"])
+    if cfg["kind"] == "oven_tracking":
+        return TrackingNavigator(nav)
+    gain = cfg["imu_gain"] or profile.imu_gains.get(IMU_GAIN_KEY)
+    if gain is None:
+        from cyborgsim.studies.oven import calibrate_imu_gain
+
+        gain = calibrate_imu_gain(profile, seed)
+    return ImuNavigator(gain, (insect["x_m"], insect["y_m"]), nav)
 
 
 @dataclasses.dataclass
@@ -64,7 +80,9 @@ class Simulation:
     """Physics world plus, per insect, an IMU, a brain and a backpack controller."""
 
     def __init__(self, scenario: Scenario, controllers: list[Controller | None] | None = None,
-                 settle_s: float = SETTLE_S):
+                 settle_s: float = SETTLE_S, profiles: list[InsectProfile] | None = None):
+        """controllers: one per insect instead of the scenario's; profiles: the insects'
+        individuals instead of the scenario's (e.g. with calibrated IMU gains)."""
         self.scenario = scenario
         where = str(scenario.path)
         imu_cfg = scenario.data["imu"]
@@ -73,7 +91,7 @@ class Simulation:
         self.thermal_scene = scenario.build_thermal_world(arena)
         self.world = PhysicsWorld(arena, scenario.placements())
         self.world.settle(settle_s)
-        self.profiles = scenario.profiles()
+        self.profiles = profiles if profiles is not None else scenario.profiles()
         insects = scenario.data["insects"]
         seeds = np.random.SeedSequence(scenario.seed).spawn(3 * len(insects))
         thermal = scenario.data["thermal"]
@@ -91,7 +109,7 @@ class Simulation:
                 brain = InsectBrain(profile, make_behaviour(cfg["behaviour"], profile, rng),
                                     rng)
             controller = controllers[i] if controllers is not None else \
-                make_controller(cfg["controller"])
+                make_controller(cfg, profile, scenario.seed)
             camera = None
             if cfg["camera"]:
                 camera = ThermalCamera(self.thermal_scene, f"{cfg['name']}/thermal_camera",
