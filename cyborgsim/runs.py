@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -12,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from controllers.thermal_nav import ImuNavigator, TrackingNavigator
 from controllers.waypoints import WaypointFollower
 from cyborgsim.insect import save_profiles
 from cyborgsim.outputs import staged_output, write_csv, write_json
@@ -71,6 +73,13 @@ def run_scenario(scenario: Scenario, out_dir: Path) -> dict:
                 entry["waypoints_m"] = rig.controller.waypoints_m
                 entry["waypoints_reached"] = rig.controller.index
                 entry["arrival_times_s"] = rig.controller.arrival_times_s
+                entry["steering"] = rig.controller.steering.describe()
+            if isinstance(rig.controller, TrackingNavigator | ImuNavigator):
+                nav = rig.controller
+                entry["navigation"] = {**dataclasses.asdict(nav.status),
+                                       "steering": nav.steering.describe(),
+                                       "destinations": getattr(nav, "destinations", []),
+                                       "events": nav.events}
             insects.append(entry)
         summary = {
             "scenario": scenario.name,
@@ -104,9 +113,24 @@ def run_scenario(scenario: Scenario, out_dir: Path) -> dict:
         write_json(staging / "summary.json", summary)
         if scenario.data["outputs"]["plot"]:
             plot_paths(staging / "path.png", scenario, [r[:recorded + 1] for r in rows],
-                       [r.controller.waypoints_m if isinstance(r.controller, WaypointFollower)
-                        else [] for r in sim.rigs])
+                       [_destinations(r.controller) for r in sim.rigs],
+                       [_frames(r.controller) for r in sim.rigs])
     return summary
+
+
+def _destinations(controller: object) -> list[tuple[float, float]]:
+    """The points a controller steered to: waypoints, or a thermal navigator's
+    destinations."""
+    if isinstance(controller, WaypointFollower):
+        return controller.waypoints_m
+    return [(d["x_m"], d["y_m"]) for d in getattr(controller, "destinations", [])]
+
+
+def _frames(controller: object) -> list[tuple[float, bool]]:
+    """(capture time, sighted) of the frames a thermal navigator took."""
+    if isinstance(controller, TrackingNavigator | ImuNavigator):
+        return [(f.t_s, f.sighted) for f in controller.frames]
+    return []
 
 
 def _path_metrics(table: np.ndarray) -> dict:
@@ -126,19 +150,34 @@ def _path_metrics(table: np.ndarray) -> dict:
 
 
 def plot_paths(path: Path, scenario: Scenario, tables: list[np.ndarray],
-               waypoints: list[list[tuple[float, float]]]) -> None:
-    """Top view of the arena with each insect's path."""
+               waypoints: list[list[tuple[float, float]]],
+               frames: list[list[tuple[float, bool]]] | None = None) -> None:
+    """Top view of the arena with each insect's path, its destinations (10 cm arrival
+    circles) and where it took thermal frames (filled: the source was sighted)."""
     sx, sy = scenario.data["arena"]["size_m"]
     fig, ax = plt.subplots(figsize=(6, 6 * sy / sx if sx >= sy else 6))
     ax.add_patch(plt.Rectangle((-sx / 2, -sy / 2), sx, sy, fill=False, lw=1.5, color="0.3"))
+    for o in scenario.data["objects"]:
+        ax.plot(o["x_m"], o["y_m"], "^", color="tab:red", ms=8)
+        ax.annotate(o["name"], (o["x_m"], o["y_m"]), fontsize=7, xytext=(4, 4),
+                    textcoords="offset points")
     for b in scenario.data["arena"]["boxes"]:
         ax.add_patch(plt.Rectangle((b["x_m"] - b["length_m"] / 2, b["y_m"] - b["width_m"] / 2),
                                    b["length_m"], b["width_m"], color="0.6"))
-    for placement, table, points in zip(scenario.placements(), tables, waypoints, strict=True):
+    for i, (placement, table, points) in enumerate(zip(scenario.placements(), tables, waypoints,
+                                                       strict=True)):
         line, = ax.plot(table[:, 1], table[:, 2], lw=1.2, label=placement.name)
         for k, (x, y) in enumerate(points):
             ax.add_patch(plt.Circle((x, y), 0.1, fill=False, ls="--", color=line.get_color()))
             ax.annotate(str(k + 1), (x, y), ha="center", va="center", fontsize=8)
+        shots = frames[i] if frames else []
+        if shots:
+            j = np.clip(np.searchsorted(table[:, 0], [t for t, _ in shots]), 0, len(table) - 1)
+            seen = np.array([s for _, s in shots], dtype=bool)
+            ax.plot(table[j[seen], 1], table[j[seen], 2], "o", ms=3, color="tab:orange",
+                    label="frame, source sighted")
+            ax.plot(table[j[~seen], 1], table[j[~seen], 2], "o", ms=3, mfc="none",
+                    color="0.5", label="frame, nothing")
         ax.plot(table[0, 1], table[0, 2], "go", ms=5)
         ax.plot(table[-1, 1], table[-1, 2], "rs", ms=5)
     ax.set_aspect("equal")

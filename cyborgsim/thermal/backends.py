@@ -294,17 +294,25 @@ def make_backend(
     near_clip_m: float,
     far_clip_m: float,
 ) -> Backend:
-    """Build backend ``name``: 'raycast', 'render' or 'auto' (render when an EGL context can
-    be created, else raycast). An explicit 'render' that cannot start raises."""
+    """Build backend ``name``: 'raycast', 'render' or 'auto'. An explicit 'render' that
+    cannot start raises.
+
+    'auto' picks the faster one for the scene: ray casting into the proxy of visible
+    primitives (about 3 ms a frame on the reference scene in ``bench``, against about 36 ms
+    for rendering, whose segmentation and read-back dominate at 128 x 128 sub-pixels); only
+    a scene with visible meshes, height fields or SDFs (no proxy: every ray walks the full
+    model) renders, where an EGL context can be created."""
     if name == "raycast":
         return RaycastBackend(model, grid, visible_groups, far_clip_m)
     if name == "render":
         return RenderBackend(model, grid, visible_groups, near_clip_m, far_clip_m)
     if name == "auto":
-        if egl_selected():
-            try:
-                return RenderBackend(model, grid, visible_groups, near_clip_m, far_clip_m)
-            except Exception as err:  # no EGL device/driver: any failure means "no GL here"
-                log.info("thermal camera: EGL rendering unavailable (%s); ray casting", err)
-        return RaycastBackend(model, grid, visible_groups, far_clip_m)
+        ray = RaycastBackend(model, grid, visible_groups, far_clip_m)
+        if ray.uses_proxy or not egl_selected():
+            return ray
+        try:
+            return RenderBackend(model, grid, visible_groups, near_clip_m, far_clip_m)
+        except Exception as err:  # no EGL device/driver: any failure means "no GL here"
+            log.info("thermal camera: EGL rendering unavailable (%s); ray casting", err)
+        return ray
     raise ValueError(f"unknown thermal backend {name!r}; choose one of {', '.join(BACKENDS)}")

@@ -94,9 +94,10 @@ def _median_ms(fn, repeats: int) -> float:
 
 
 def bench_thermal(repeats: int = 50, seed: int = 0) -> dict:
-    """Median wall times (ms) of a supersampled frame per backend and of one blob detection,
-    plus the backends' agreement (% of pixels within 0.5 C, noise off) on the reference scene.
-    ``render_frame_ms`` and the agreement are None where no EGL context can be created."""
+    """Median wall times (ms) of a supersampled frame per backend (and which one 'auto'
+    picks) and of one blob detection, plus the backends' agreement (% of pixels within
+    0.5 C, noise off) on the reference scene. ``render_frame_ms`` and the agreement are None
+    where no EGL context can be created."""
     ref = reference_scene()
     cfg = ThermalCameraConfig()
     t_s = 3.0  # the warm-air patch is fully up
@@ -109,20 +110,25 @@ def bench_thermal(repeats: int = 50, seed: int = 0) -> dict:
     }
     frame = ray.capture(ref.model, ref.data, t_s)
     result["blob_detect_ms"] = _median_ms(lambda: detect_blob(frame), repeats * 4)
-    render = ThermalCamera(ref.scene, ref.camera, cfg, backend="auto", rng=rng)
-    render.capture(ref.model, ref.data, t_s)
-    if render.backend_name == "render":
-        result["render_frame_ms"] = _median_ms(
-            lambda: render.capture(ref.model, ref.data, t_s), max(5, repeats // 5)
-        )
-        quiet = ThermalCameraConfig(noise=False)
-        a = ThermalCamera(ref.scene, ref.camera, quiet, backend="raycast")
-        b = ThermalCamera(ref.scene, ref.camera, quiet, backend="render")
-        diff = np.abs(a.capture(ref.model, ref.data, t_s) - b.capture(ref.model, ref.data, t_s))
-        result["backend_agreement_pct"] = float(100.0 * np.mean(diff <= 0.5))
-        b.close()
-    else:
+    auto = ThermalCamera(ref.scene, ref.camera, cfg, backend="auto", rng=rng)
+    auto.capture(ref.model, ref.data, t_s)
+    result["auto_backend"] = auto.backend_name
+    auto.close()
+    render = ThermalCamera(ref.scene, ref.camera, cfg, backend="render", rng=rng)
+    try:
+        render.capture(ref.model, ref.data, t_s)
+    except Exception:  # no EGL device/driver here
         result["render_frame_ms"] = None
         result["backend_agreement_pct"] = None
+        return result
+    result["render_frame_ms"] = _median_ms(
+        lambda: render.capture(ref.model, ref.data, t_s), max(5, repeats // 5)
+    )
     render.close()
+    quiet = ThermalCameraConfig(noise=False)
+    a = ThermalCamera(ref.scene, ref.camera, quiet, backend="raycast")
+    b = ThermalCamera(ref.scene, ref.camera, quiet, backend="render")
+    diff = np.abs(a.capture(ref.model, ref.data, t_s) - b.capture(ref.model, ref.data, t_s))
+    result["backend_agreement_pct"] = float(100.0 * np.mean(diff <= 0.5))
+    b.close()
     return result
