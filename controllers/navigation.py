@@ -101,7 +101,7 @@ def imu_yaw_and_rate(sample: ImuSample) -> tuple[float, float] | None:
     try:
         q = np.asarray(sample.quat_wxyz, dtype=float)
         g = np.asarray(sample.gyro_radps, dtype=float)
-    except (TypeError, ValueError):
+    except (AttributeError, TypeError, ValueError):
         return None
     if q.shape != (4,) or g.shape != (3,) or not (np.all(np.isfinite(q))
                                                   and np.all(np.isfinite(g))):
@@ -198,8 +198,8 @@ class Steering:
     def observe(self, sample: ImuSample) -> None:
         """Track the IMU yaw and learn from the trains whose responses have ended."""
         got = imu_yaw_and_rate(sample)
-        t = sample.t_s
-        if got is None or not math.isfinite(t):
+        t = getattr(sample, "t_s", math.nan)
+        if got is None or not isinstance(t, int | float) or not math.isfinite(t):
             self.bad_imu_samples += 1
             return
         yaw, rate = got

@@ -6,9 +6,11 @@ Two on-board navigators share the frame handling, the thermal information and th
   bearing and the tracked pose give a target estimate L = 1.5 m ahead along the blob's world
   bearing; the insect is steered there (``controllers.navigation.Steering``); on arrival the
   next frame is a new decision point. With the source out of view at a decision point, an
-  extra destination dL = 0.2 m to the side is issued and the insect walks between the two so
-  that its heading, and the camera, sweep; after ``max_dither_legs`` legs without a sighting
-  it gives up. The blob detector runs only at decision points.
+  extra destination dL = 0.2 m to the side (90 deg left of the heading) is issued and the
+  insect walks between the two so that its heading, and the camera, sweep; each arrival is a
+  decision point, and so is a frame on the way whose thermal information passes the estimate
+  rule; after ``max_dither_legs`` legs without a sighting it gives up. The blob detector runs
+  only at decision points.
 - :class:`ImuNavigator` (variant B, IMU only): blob detection on every frame. A sighting sets
   the target heading H = yaw at capture + blob bearing and applies the u-zone rule (u 1..10:
   turn toward the blob's side, 11..22: both cerci, 23..32: turn toward the other side);
@@ -47,7 +49,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from controllers.api import Channel, Observation, StimulationCommand
+from controllers.api import Channel, ImuSample, Observation, StimulationCommand
 from controllers.blob import INDOOR_RANGE_C, blob_bearing_rad, check_frame, detect_blob
 from controllers.localization import ImprovedVarianceEstimator
 from controllers.navigation import Steering, SteeringParams, imu_yaw_and_rate, wrap_angle
@@ -284,6 +286,7 @@ class TrackingNavigator(_ThermalNavigator):
         self.speed.reset()
         self.destinations: list[dict] = []  # every destination issued, in order
         self.destination: tuple[float, float] | None = None
+        self._leg_kind = ""
         self.state = "await_frame"
         self._decision_after_s = 0.0  # the next frame captured at or after this decides
         self._dither_anchor: tuple[float, float] | None = None
@@ -300,7 +303,7 @@ class TrackingNavigator(_ThermalNavigator):
 
     def _set_destination(self, t_s: float, pose: tuple[float, float, float],
                          target: tuple[float, float], kind: str) -> None:
-        self.destination = target
+        self.destination, self._leg_kind = target, kind
         self.destinations.append({"t_s": round(t_s, 3), "kind": kind, "x_m": target[0],
                                   "y_m": target[1], "from_x_m": pose[0], "from_y_m": pose[1]})
         self.state = "navigate"
@@ -310,6 +313,14 @@ class TrackingNavigator(_ThermalNavigator):
 
     def _decide(self, t_s, pose, ready):
         p = self.params
+        if (self.state == "navigate" and self._leg_kind == "dither" and ready is not None
+                and self.frames[ready[4]].thermal_info_pct > p.sighting_pct):
+            # The dither is there to turn the camera toward the source: a frame whose
+            # thermal information (counted on every frame) passes the estimate rule ends the
+            # leg and is a decision point.
+            self.log(t_s, "in_view_on_dither_leg",
+                     thermal_info_pct=self.frames[ready[4]].thermal_info_pct)
+            self.state, self._decision_after_s = "await_frame", ready[2]
         if self.state == "await_frame":
             if ready is None or ready[2] < self._decision_after_s - 1e-9:
                 return None
@@ -394,8 +405,9 @@ class ImuNavigator(_ThermalNavigator):
         self._lost_reason = "source never seen"
 
     def _pose(self, obs: Observation) -> tuple[float, float, float] | None:
-        self.estimator.update(obs.imu)
         got = imu_yaw_and_rate(obs.imu)
+        if isinstance(obs.imu, ImuSample):
+            self.estimator.update(obs.imu)
         if got is not None:
             self._yaw = got[0]
         if self._yaw is None:

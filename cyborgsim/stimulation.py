@@ -3,7 +3,9 @@
 Response model (world side), acting only through locomotion goals and so through the CPG:
 - left cercus -> turn right (clockwise), right cercus -> turn left, both -> run forward
   (SPEC section 1);
-- the response starts ``latency_s`` after the pulse train starts and lasts as long as it;
+- the response starts ``latency_s`` after the pulse train starts and lasts as long as it; a
+  train delivered while an earlier response is still to come or under way does not cut that
+  one short: each response keeps its own window, and a later one takes over when it starts;
 - its size is drawn per trial around the insect's own mean (``InsectProfile``), scaled by
   amplitude and pulse frequency and by habituation.
 Amplitude scaling follows Erickson et al., PLOS ONE 2015 (this species, 1 -> 4 V): the forward
@@ -96,7 +98,8 @@ class StimulationResponder:
         self.rng = rng
         self.responsiveness = 1.0
         self._last_update_s = 0.0
-        self.response: Response | None = None
+        self.response: Response | None = None  # the latest delivered, still to end
+        self._earlier: Response | None = None  # the one before it, until the latest starts
         self.log: list[tuple[float, str]] = []  # (time, message) of rejected commands
 
     def _recover(self, t_s: float) -> None:
@@ -111,7 +114,7 @@ class StimulationResponder:
         self._last_update_s -= duration_s
         self._recover(self._last_update_s + duration_s)
         self._last_update_s = clock_s
-        self.response = None
+        self.response = self._earlier = None
 
     def deliver(self, cmd: StimulationCommand, t_s: float, natural_speed_mps: float) -> bool:
         """Deliver a command at t_s; a bad one is rejected and logged. True if delivered."""
@@ -137,6 +140,9 @@ class StimulationResponder:
             sign = -1.0 if cmd.channel is Channel.LEFT else 1.0  # left cercus -> clockwise
             goal = MotorGoal(natural_speed_mps, sign * rate)
         start = t_s + p.latency_s
+        current = self.response
+        if current is not None and current.end_s > t_s and current.start_s < start:
+            self._earlier = current
         self.response = Response(cmd.channel, start, start + cmd.duration_s, goal)
         return True
 
@@ -146,6 +152,12 @@ class StimulationResponder:
         if r is None:
             return None
         if t_s >= r.end_s:
-            self.response = None
+            self.response = self._earlier = None
             return None
-        return r.goal if t_s >= r.start_s else None
+        if t_s >= r.start_s:
+            self._earlier = None
+            return r.goal
+        e = self._earlier
+        if e is not None and e.start_s <= t_s < e.end_s:
+            return e.goal
+        return None
