@@ -301,3 +301,28 @@ def test_phase3_switch_at_4_9_percent() -> None:
     run(nav, FakeInsect(), 1.0, big, tracking=False)
     assert nav.switch_to_phase3 and nav.status.phase == PHASE3 and nav.done
     assert nav.thermal_info_pct == pytest.approx(100 * 56 / 1024)
+
+
+# ----------------------------------------------------------------------- physics
+def test_oven_imu_scenario_runs_on_physics_with_noisy_sensors() -> None:
+    import copy
+
+    from cyborgsim import scenario as scenario_mod
+    from cyborgsim.scenario import Scenario
+    from cyborgsim.simulation import Simulation
+
+    base = scenario_mod.load("oven-imu")
+    data = copy.deepcopy(base.data)
+    data["duration_s"] = 12.0
+    data["insects"][0]["yaw_deg"] = 90.0  # facing the oven
+    data["insects"][0]["controller"]["imu_gain"] = 0.06
+    sim = Simulation(Scenario(base.path, data))
+    rig = sim.rigs[0]
+    for _ in range(1200):
+        sim.step()
+    nav = rig.controller
+    assert isinstance(nav, ImuNavigator)
+    assert len(rig.frames) == 12 and len(nav.frames) == 12 and nav.bad_frames == 0
+    assert nav.sightings >= 6 and nav.status.state in ("track", "steer_back")
+    assert rig.delivered > 0 and rig.brain.responder.log == []
+    assert all(math.isfinite(v) for v in nav.status.position_m)
