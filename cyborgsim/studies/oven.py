@@ -396,13 +396,15 @@ def plot_trajectories(path: Path, results: list[dict], n_max: int = 6) -> None:
     for ax, r in zip(axes.flat, chosen, strict=False):
         _arena_axes(ax)
         p = np.array([q[:6] for q in r["path"]], dtype=float)
-        ax.plot(p[:, 1], p[:, 2], "k-", lw=1, label="true path")
+        ax.plot(p[:, 1], p[:, 2], "k-", lw=1, label="true path", zorder=3)
         if r["variant"] == "imu":
-            ax.plot(p[:, 4], p[:, 5], "-", color="tab:purple", lw=0.8, label="IMU estimate")
+            ax.plot(p[:, 4], p[:, 5], "-", color="tab:purple", lw=0.8, label="IMU estimate",
+                    zorder=3)
         times = p[:, 0]
         for f in r["frames"]:
             j = min(int(np.searchsorted(times, f[0])), len(p) - 1)
-            ax.plot(p[j, 1], p[j, 2], ".", ms=3, color="tab:orange" if f[3] else "0.7")
+            ax.plot(p[j, 1], p[j, 2], ".", ms=2.5, alpha=0.6, zorder=2,
+                    color="tab:orange" if f[3] else "0.6")
         for i, dst in enumerate(r["destinations"]):
             color = "tab:blue" if dst["kind"] == "estimate" else "tab:green"
             ax.add_patch(plt.Circle((dst["x_m"], dst["y_m"]), 0.1, fill=False, color=color))
@@ -438,6 +440,7 @@ def plot_thermal_and_distance(path: Path, results: list[dict]) -> None:
         a1.axhline(y, ls="--", color="0.4", lw=0.8)
         a1.annotate(label, (1, y), fontsize=7, va="bottom")
     a1.set_yscale("symlog", linthresh=0.2)
+    a1.set_ylim(bottom=0.0)
     a1.set_ylabel("thermal information (%)")
     a2.axhline(SUCCESS_RADIUS_M, ls="--", color="0.4", lw=0.8)
     a2.set_ylabel("distance to oven (m)")
