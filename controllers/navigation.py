@@ -99,23 +99,22 @@ def imu_yaw_and_rate(sample: ImuSample) -> tuple[float, float] | None:
     """Yaw (rad, counter-clockwise from world x) of the IMU's forward axis and the
     world-vertical body rate (rad/s) from one sample; None for a malformed or non-finite one."""
     try:
-        q = np.asarray(sample.quat_wxyz, dtype=float)
-        g = np.asarray(sample.gyro_radps, dtype=float)
+        q = [float(v) for v in sample.quat_wxyz]
+        g = [float(v) for v in sample.gyro_radps]
     except (AttributeError, TypeError, ValueError):
         return None
-    if q.shape != (4,) or g.shape != (3,) or not (np.all(np.isfinite(q))
-                                                  and np.all(np.isfinite(g))):
+    if len(q) != 4 or len(g) != 3 or not all(math.isfinite(v) for v in q + g):
         return None
-    n = float(np.linalg.norm(q))
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     if n < 0.5:
         return None
-    w, x, y, z = q / n
+    w, x, y, z = q[0] / n, q[1] / n, q[2] / n, q[3] / n
     fx, fy = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z)
     if math.hypot(fx, fy) < 1e-3:
         return None
     rate = (2.0 * (x * z - w * y) * g[0] + 2.0 * (y * z + w * x) * g[1]
             + (1.0 - 2.0 * (x * x + y * y)) * g[2])
-    return math.atan2(fy, fx), float(rate)
+    return math.atan2(fy, fx), rate
 
 
 @dataclass(frozen=True)
@@ -185,6 +184,11 @@ class Steering:
         self._recent: list[Train] = []  # trains whose responses may still be under way
 
     # ------------------------------------------------------------------ learning
+    @property
+    def yaw_rad(self) -> float | None:
+        """Latest IMU yaw in [-pi, pi) (None before the first good sample), rad."""
+        return None if self._yaw is None else wrap_angle(self._yaw)
+
     @property
     def yaw_rate_radps(self) -> float:
         """Smoothed IMU yaw rate, rad/s."""

@@ -52,7 +52,7 @@ import numpy as np
 from controllers.api import Channel, ImuSample, Observation, StimulationCommand
 from controllers.blob import INDOOR_RANGE_C, blob_bearing_rad, check_frame, detect_blob
 from controllers.localization import ImprovedVarianceEstimator
-from controllers.navigation import Steering, SteeringParams, imu_yaw_and_rate, wrap_angle
+from controllers.navigation import Steering, SteeringParams, wrap_angle
 from controllers.waypoints import SpeedTracker
 
 SIGHTING_PCT = 0.2  # SPEC section 3: a target estimate when > 0.2 % of the frame is in range
@@ -405,11 +405,11 @@ class ImuNavigator(_ThermalNavigator):
         self._lost_reason = "source never seen"
 
     def _pose(self, obs: Observation) -> tuple[float, float, float] | None:
-        got = imu_yaw_and_rate(obs.imu)
         if isinstance(obs.imu, ImuSample):
             self.estimator.update(obs.imu)
-        if got is not None:
-            self._yaw = got[0]
+        yaw = self.steering.yaw_rad
+        if yaw is not None:
+            self._yaw = yaw
         if self._yaw is None:
             return None
         pos = self.estimator.position_m
