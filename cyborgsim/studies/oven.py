@@ -288,6 +288,10 @@ def summarize(results: list[dict]) -> dict:
         "switch_to_phase3_rate": (sum(r["switch_to_phase3"] for r in results) / len(results)
                                   if results else None),
         "min_distance_m": _mean_sd([r["min_distance_m"] for r in results]),
+        "imu_position_error_end_m": (_mean_sd([math.hypot(r["path"][-1][1] - r["path"][-1][4],
+                                                          r["path"][-1][2] - r["path"][-1][5])
+                                               for r in results if r["path"]])
+                                     if variant == "imu" else None),
         "stimuli_per_trial": _mean_sd([r["stimuli_delivered"] for r in results]),
         "stimuli_rejected": sum(r["stimuli_rejected"] for r in results),
         "bad_frames": sum(r["bad_frames"] for r in results),
