@@ -166,7 +166,7 @@ def plot_paths(path: Path, scenario: Scenario, tables: list[np.ndarray],
                                    b["length_m"], b["width_m"], color="0.6"))
     for i, (placement, table, points) in enumerate(zip(scenario.placements(), tables, waypoints,
                                                        strict=True)):
-        line, = ax.plot(table[:, 1], table[:, 2], lw=1.2, label=placement.name)
+        line, = ax.plot(table[:, 1], table[:, 2], lw=1.2, label=placement.name, zorder=3)
         for k, (x, y) in enumerate(points):
             ax.add_patch(plt.Circle((x, y), 0.1, fill=False, ls="--", color=line.get_color()))
             ax.annotate(str(k + 1), (x, y), ha="center", va="center", fontsize=8)
@@ -174,10 +174,10 @@ def plot_paths(path: Path, scenario: Scenario, tables: list[np.ndarray],
         if shots:
             j = np.clip(np.searchsorted(table[:, 0], [t for t, _ in shots]), 0, len(table) - 1)
             seen = np.array([s for _, s in shots], dtype=bool)
-            ax.plot(table[j[seen], 1], table[j[seen], 2], "o", ms=3, color="tab:orange",
-                    label="frame, source sighted")
-            ax.plot(table[j[~seen], 1], table[j[~seen], 2], "o", ms=3, mfc="none",
-                    color="0.5", label="frame, nothing")
+            ax.plot(table[j[seen], 1], table[j[seen], 2], "o", ms=2.5, color="tab:orange",
+                    alpha=0.7, label="frame, source sighted")
+            ax.plot(table[j[~seen], 1], table[j[~seen], 2], "o", ms=2.5, mfc="none",
+                    color="0.5", alpha=0.7, label="frame, nothing")
         ax.plot(table[0, 1], table[0, 2], "go", ms=5)
         ax.plot(table[-1, 1], table[-1, 2], "rs", ms=5)
     ax.set_aspect("equal")
