@@ -5,6 +5,7 @@ and a synthetic camera draws a hot square where the source lies in the field of 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -326,3 +327,23 @@ def test_oven_imu_scenario_runs_on_physics_with_noisy_sensors() -> None:
     assert nav.sightings >= 6 and nav.status.state in ("track", "steer_back")
     assert rig.delivered > 0 and rig.brain.responder.log == []
     assert all(math.isfinite(v) for v in nav.status.position_m)
+
+
+@pytest.mark.parametrize(("name", "edit", "message"), [
+    ("oven_tracking", ("tracking = true", "tracking = false"), "needs external tracking"),
+    ("oven_imu", ("camera = true", "camera = false"), "needs the thermal camera"),
+    ("oven_imu", ('mode = "predictive"', 'mode = "clever"'), "key 'insects[0].controller.mode'"),
+])
+def test_oven_scenarios_refuse_a_controller_without_its_sensors(tmp_path, name, edit,
+                                                                message) -> None:
+    from cyborgsim import scenario as scenario_mod
+    from cyborgsim.constants import REPO_ROOT
+    from cyborgsim.schema import ScenarioError
+
+    text = (REPO_ROOT / "scenarios" / f"{name}.toml").read_text()
+    assert edit[0] in text
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace(edit[0], edit[1], 1))
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        scenario_mod.load(str(bad))
+
