@@ -75,7 +75,7 @@ def run_steering_study(out_dir: Path, insects: int = 3, trials: int = 3, seed: i
     done = run_trials(steering_trial, specs, out_dir / "trials", runner or RunnerConfig(),
                       desc="steering trials")
     summary: dict = {"scenario": scenario_name, "insects": insects, "trials_per_insect": trials,
-                     "seed": seed, "runner": done.summary()}
+                     "seed": seed, "runner": done.summary(), "interrupted": done.interrupted}
     for mode in MODES:
         rows = [done.results[s.key] for s in specs
                 if s.params["mode"] == mode and s.key in done.results]
