@@ -38,14 +38,21 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
               {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0}),
     "imu3d": ("IMU-only localization error with a 7.9 deg slope",
               {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0}),
+    "oven": ("SPEC 3 oven experiment: thermal-source navigation with tracking (variant A) or "
+             "the IMU (variant B)",
+             {"seed": 0, "insects": 3, "trials": None, "variant": "tracking",
+              "mode": "predictive", "oven_c": 36.0, "workers": None, "scheduler": None}),
+    "steering": ("plain vs predictive SPEC 5 steering on the waypoints course",
+                 {"seed": 0, "insects": 3, "trials": 3, "workers": None, "scheduler": None}),
 }
 STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "workers", "scheduler",
-                 "frames")
+                 "frames", "variant", "mode", "oven_c")
 # Studies whose trials run on cyborgsim.studies.runner: --workers, --scheduler, resumable --out.
-RUNNER_STUDIES = ("natural", "wallbox")
+RUNNER_STUDIES = ("natural", "wallbox", "oven", "steering")
 
 
-_DEFAULT_TEXT = {"workers": "one per core", "scheduler": "embedded cluster"}
+_DEFAULT_TEXT = {"workers": "one per core", "scheduler": "embedded cluster",
+                 "trials": "10 tracking / 3 imu per insect"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -99,7 +106,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="override the scenario's `seed` (sensor noise and behaviour streams; "
                         "the animals come from each insect's `cohort_seed`)")
     lines = [textwrap.fill(f"{name:9s} {text}; options: " + (", ".join(
-        f"--{k} {_DEFAULT_TEXT.get(k, v)}" for k, v in opts.items()) or "none"),
+        f"--{k.replace('_', '-')} {_DEFAULT_TEXT.get(k, v) if v is None else v}"
+        for k, v in opts.items()) or "none"),
         width=96, initial_indent="  ", subsequent_indent=" " * 12)
         for name, (text, opts) in STUDIES.items()]
     p = sub.add_parser(
@@ -136,6 +144,11 @@ def _parser() -> argparse.ArgumentParser:
                         "cluster whose scheduler is at ADDRESS (e.g. tcp://host:8786)")
     p.add_argument("--frames", type=_number(int, BLOB_MIN_FRAMES, 100000),
                    help="blob: noisy frames per distance")
+    p.add_argument("--variant", choices=("tracking", "imu", "both"),
+                   help="oven: navigation variant (both: same insects and seeds, side by side)")
+    p.add_argument("--mode", choices=("plain", "predictive"), help="oven: steering rule")
+    p.add_argument("--oven-c", type=_number(float, 28.0, 50.0),
+                   help="oven: oven surface temperature, C (SPEC 3: 28-50)")
     p = sub.add_parser("bench", help="speed benchmarks; writes summary.json")
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
     p.add_argument("--quick", action="store_true", help="shorter runs (less precise)")
@@ -164,8 +177,10 @@ def _study_options(args: argparse.Namespace) -> dict[str, object]:
     given = {k: getattr(args, k) for k in STUDY_OPTIONS if getattr(args, k) is not None}
     refused = sorted(set(given) - set(defaults))
     if refused:
-        takes = ", ".join(f"--{k}" for k in defaults) or "no options besides --out"
-        raise ScenarioError(f"study {args.name} does not take --{refused[0]}; it takes: {takes}")
+        takes = ", ".join(f"--{k.replace('_', '-')}" for k in defaults) or \
+            "no options besides --out"
+        raise ScenarioError(f"study {args.name} does not take --{refused[0].replace('_', '-')}; "
+                            f"it takes: {takes}")
     return {**defaults, **given}
 
 
@@ -231,6 +246,16 @@ def _run_runner_study(args: argparse.Namespace, out: Path, o: dict[str, object])
 
             summary = run_natural_study(stage.path, minutes=o["minutes"], seed=o["seed"],
                                         insects=o["insects"], runner=runner)
+        elif args.name == "oven":
+            from cyborgsim.studies.oven import run_oven_study
+
+            summary = run_oven_study(stage.path, o["variant"], o["insects"], o["trials"],
+                                     o["seed"], o["oven_c"], o["mode"], runner)
+        elif args.name == "steering":
+            from cyborgsim.studies.steering import run_steering_study
+
+            summary = run_steering_study(stage.path, o["insects"], o["trials"], o["seed"],
+                                         runner)
         else:
             from cyborgsim.studies.natural import run_wall_check
 
