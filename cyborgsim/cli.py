@@ -10,7 +10,7 @@ from pathlib import Path
 from cyborgsim.outputs import default_out_dir, staged_output, write_json
 from cyborgsim.schema import ScenarioError
 
-STUDIES = ("gait", "response", "natural", "wallbox", "blob", "imu2d", "imu3d")
+STUDIES = ("gait", "response", "natural", "wallbox", "blob", "imu2d", "imu3d", "classifier")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -38,8 +38,17 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=_positive_int,
                    help="natural, wallbox: worker processes (default: one per insect, at most "
                         "one per CPU core)")
-    p.add_argument("--frames", type=_positive_int, default=200,
-                   help="blob: noisy frames per distance")
+    p.add_argument("--frames", type=_positive_int,
+                   help="blob: noisy frames per distance (default 200); classifier: held-out "
+                        "scenes (default 2000; the shifted domain gets half as many)")
+    p = sub.add_parser("train", help="train an on-board model (classifier: the human check)")
+    p.add_argument("name", choices=("classifier",))
+    p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
+    p.add_argument("--seed", type=_non_negative_int, default=1, help="training data seed")
+    p.add_argument("--scenes", type=_positive_int, default=4000,
+                   help="training scenes (2 frames each)")
+    p.add_argument("--install", action="store_true",
+                   help="also copy the model and manifest into controllers/data (shipped)")
     p = sub.add_parser("bench", help="speed benchmarks; writes summary.json")
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
     p.add_argument("--quick", action="store_true", help="shorter runs (less precise)")
@@ -107,10 +116,27 @@ def _run_study(args: argparse.Namespace) -> dict:
             run = imu.run_imu2d_study if args.name == "imu2d" else imu.run_imu3d_study
             summary = run(staging, args.insects or 3, args.trials or 3, args.seed,
                           args.duration)
+        elif args.name == "classifier":
+            from cyborgsim.studies.classifier import run_classifier_study
+
+            summary = run_classifier_study(staging, seed=args.seed,
+                                           n_scenes=args.frames or 2000)
         else:
             from cyborgsim.studies.blob import run_blob_study
 
-            summary = run_blob_study(staging, frames_per_distance=args.frames, seed=args.seed)
+            summary = run_blob_study(staging, frames_per_distance=args.frames or 200,
+                                     seed=args.seed)
+    print(f"wrote {out}")
+    return summary
+
+
+def _run_train(args: argparse.Namespace) -> dict:
+    from cyborgsim.training import train_classifier
+
+    out = args.out or default_out_dir("train-classifier")
+    with staged_output(out) as staging:
+        summary = train_classifier(staging, data_seed=args.seed, n_scenes=args.scenes,
+                                   install=args.install)
     print(f"wrote {out}")
     return summary
 
@@ -133,6 +159,9 @@ def _run_bench(args: argparse.Namespace) -> dict:
         summary["estimator_max_update_us"] = max(v["update_us"] for v in updates)
         summary["estimator_max_state_bytes"] = max(v["state_bytes"] for v in updates)
         summary.update(bench_thermal(repeats=10 if args.quick else 50))
+        from cyborgsim.studies.classifier import bench_classifier
+
+        summary.update(bench_classifier(repeats=5 if args.quick else 20))
         write_json(staging / "summary.json", summary)
     print(f"wrote {out}")
     return summary
@@ -140,7 +169,8 @@ def _run_bench(args: argparse.Namespace) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    handlers = {"scenario": _run_scenario, "study": _run_study, "bench": _run_bench}
+    handlers = {"scenario": _run_scenario, "study": _run_study, "train": _run_train,
+                "bench": _run_bench}
     try:
         summary = handlers[args.command](args)
     except ScenarioError as err:
