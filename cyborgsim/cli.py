@@ -45,7 +45,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("name", choices=("classifier",))
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
     p.add_argument("--seed", type=_non_negative_int, default=1, help="training data seed")
-    p.add_argument("--scenes", type=_positive_int, default=4000,
+    p.add_argument("--scenes", type=_positive_int, default=5000,
                    help="training scenes (2 frames each)")
     p.add_argument("--install", action="store_true",
                    help="also copy the model and manifest into controllers/data (shipped)")

@@ -38,7 +38,7 @@ from controllers.classifier import (
 from cyborgsim.thermal.dataset import TRAINING_RANGES, ThermalDataset, generate_dataset
 
 DEFAULT_DATA_SEED = 1
-DEFAULT_TRAIN_SCENES = 4000
+DEFAULT_TRAIN_SCENES = 5000
 VALIDATION_SHARE = 0.2
 DISTANCE_BANDS_M: dict[str, tuple[float, float]] = {
     "0.5-1.5": (0.5, 1.5), "1.5-3": (1.5, 3.0), "3-5": (3.0, 5.0)}
@@ -54,12 +54,13 @@ class Candidate:
     l2: float
 
 
+# Sizes for a 256 kB-SRAM MCU: the largest holds ~4 k parameters (16 kB as float32).
 CANDIDATES: tuple[Candidate, ...] = (
     Candidate("logistic", (), 1e-3),
-    Candidate("mlp8", (8,), 1e-3),
+    Candidate("mlp8", (8,), 1e-2),
     Candidate("mlp16", (16,), 1e-3),
-    Candidate("mlp32", (32,), 1e-3),
-    Candidate("mlp32x16", (32, 16), 1e-3),
+    Candidate("mlp16_l2", (16,), 1e-2),
+    Candidate("mlp32x16_l2", (32, 16), 1e-2),
 )
 
 

@@ -288,6 +288,7 @@ class _Scene:
     model: mujoco.MjModel
     data: mujoco.MjData
     camera: ThermalCamera
+    camera_xy: np.ndarray  # nominal camera position (m)
     target_geoms: np.ndarray  # geoms of the target proper (no chair, no table)
     footprint: tuple[np.ndarray, np.ndarray] | None  # (lo, hi) in x, y at the origin
     centre_xy: np.ndarray
@@ -295,15 +296,17 @@ class _Scene:
     occluder: str
 
 
-def _build_scene(rng: np.random.Generator, kind: str, setting: _Setting,
-                 camera_xy: np.ndarray, occluder: str, r: DataRanges) -> _Scene:
+def _build_scene(rng: np.random.Generator, kind: str, setting: _Setting, distance_m: float,
+                 facing_rad: float, occluder: str, r: DataRanges) -> _Scene:
+    """Compile one scene: the target at the origin, the camera rig ``distance_m`` from its
+    footprint seen from ``facing_rad``, the occluder between them."""
     root = mjcf.RootElement(model="classifier_scene")
     root.worldbody.add("geom", name="floor", type="plane", size=[0, 0, 0.01],
                        contype=1, conaffinity=2)
     scene = ThermalScene(setting.ambient_c, background_c=setting.background_c)
     scene.set_surface("floor", temperature_c=setting.floor_c, material="concrete")
     target_parts: list[str] = []
-    lo = hi = None
+    footprint, centre = None, np.zeros(2)
     if kind != "empty":
         object_kind = "box" if kind == "warm_wall" else kind
         z = 0.0
@@ -319,18 +322,15 @@ def _build_scene(rng: np.random.Generator, kind: str, setting: _Setting,
                                            **setting.params))
         target_parts = [p.part for p in obj.parts if not p.part.startswith(("chair", "rod"))]
         b = obj.bounds
-        lo = np.array(b.center_m[:2]) - np.array(b.half_size_m[:2])
-        hi = np.array(b.center_m[:2]) + np.array(b.half_size_m[:2])
         centre = np.array(b.center_m[:2])
-    else:
-        centre = np.zeros(2)
-    occluder_name = "none"
+        footprint = (centre - np.array(b.half_size_m[:2]), centre + np.array(b.half_size_m[:2]))
+    camera_xy = _camera_xy(distance_m, facing_rad, centre, footprint)
     if occluder != "none":
-        occluder_name = occluder
-        _add_occluder(root, scene, rng, occluder, camera_xy, centre, lo, hi)
+        _add_occluder(root, scene, rng, occluder, camera_xy, centre, footprint)
     body = root.worldbody.add("body", name=RIG, mocap=True, pos=[*camera_xy, 0.02])
     body.add("camera", name=f"{RIG}_camera", xyaxes=list(CAMERA_XYAXES), fovy=90.0)
-    model = mjcf.Physics.from_mjcf_model(root).model.ptr
+    # Plain MuJoCo compile of the MJCF text: a dm_control Physics costs more than the frames.
+    model = mujoco.MjModel.from_xml_string(root.to_xml_string())
     data = mujoco.MjData(model)
     cfg = ThermalCameraConfig(netd_k=setting.netd_k, fixed_pattern_sd_k=setting.fixed_pattern_sd_k)
     camera = ThermalCamera(scene, f"{RIG}_camera", cfg, backend="raycast",
@@ -338,18 +338,17 @@ def _build_scene(rng: np.random.Generator, kind: str, setting: _Setting,
                            camera_seed=int(rng.integers(2**31)))
     geoms = np.array([scene.geom_id(model, f"{TARGET}_{p}") for p in target_parts], dtype=int)
     occ_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OCCLUDER)
-    footprint = None if lo is None else (lo, hi)
-    return _Scene(model, data, camera, geoms, footprint, centre, occ_body, occluder_name)
+    return _Scene(model, data, camera, camera_xy, geoms, footprint, centre, occ_body, occluder)
 
 
 def _add_occluder(root: mjcf.RootElement, scene: ThermalScene, rng: np.random.Generator,
                   occluder: str, camera_xy: np.ndarray, centre: np.ndarray,
-                  lo: np.ndarray | None, hi: np.ndarray | None) -> None:
+                  footprint: tuple[np.ndarray, np.ndarray] | None) -> None:
     """An ambient-temperature box (rubble, furniture) or wall panel between camera and target,
     offset sideways so it hides part of the target."""
     to_target = centre - camera_xy
-    gap = _footprint_distance(camera_xy, lo, hi) if lo is not None else float(
-        np.linalg.norm(to_target))
+    gap = (_footprint_distance(camera_xy, *footprint) if footprint is not None
+           else float(np.linalg.norm(to_target)))
     heading = math.atan2(to_target[1], to_target[0])
     along = np.array([math.cos(heading), math.sin(heading)])
     side = np.array([-along[1], along[0]])
@@ -452,25 +451,15 @@ def _placement_frames(rng: np.random.Generator, r: DataRanges, kind: str, person
     solid = kind not in ("empty", "warm_air_patch")
     if solid and distance >= 0.6 and rng.uniform() < r.occluder_share:
         occluder = str(rng.choice(["box", "wall"]))
-    # Camera position from the target's footprint, needed before compiling the occluder.
-    probe = mjcf.RootElement()
-    footprint, centre = None, np.zeros(2)
-    if kind != "empty":
-        obj = add_thermal_object(probe, "box" if kind == "warm_wall" else kind, TARGET,
-                                 (0.0, 0.0, 0.0), **setting.params)
-        b = obj.bounds
-        centre = np.array(b.center_m[:2])
-        footprint = (centre - np.array(b.half_size_m[:2]), centre + np.array(b.half_size_m[:2]))
-    facing_rad = math.radians(facing)
-    cam_xy = _camera_xy(distance, facing_rad, centre, footprint)
-    sc = _build_scene(rng, kind, setting, cam_xy, occluder, r)
+    sc = _build_scene(rng, kind, setting, distance, math.radians(facing), occluder, r)
+    centre, footprint = sc.centre_xy, sc.footprint
     out = []
     tries = 0
     while len(out) < n_frames and tries < TRIES_PER_FRAME * n_frames:
         tries += 1
         height, pitch, roll = poses[int(rng.integers(len(poses)))]
         bearing = _uniform(rng, r.bearing_deg)
-        xy = cam_xy + rng.normal(0.0, 0.02, 2)  # a step or two of the walk
+        xy = sc.camera_xy + rng.normal(0.0, 0.02, 2)  # a step or two of the walk
         to_centre = centre - xy
         yaw = math.atan2(to_centre[1], to_centre[0]) - math.radians(bearing)
         _set_camera(sc, xy, float(height), yaw, float(pitch), float(roll))
