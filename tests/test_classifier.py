@@ -72,6 +72,7 @@ def test_generator_is_deterministic_per_seed(small_set):
     assert not np.array_equal(other.frames_c, small_set.frames_c[:len(other)])
 
 
+@pytest.mark.filterwarnings("ignore:Stochastic Optimizer")  # 16 frames: no convergence
 def test_training_exports_a_model_that_reads_back(tmp_path, small_set):
     summary = train_classifier(tmp_path, data_seed=3, n_scenes=8)
     manifest = json.loads((tmp_path / DEFAULT_MANIFEST_PATH.name).read_text())
