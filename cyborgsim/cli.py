@@ -44,9 +44,11 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
               "mode": "predictive", "oven_c": 36.0, "workers": None, "scheduler": None}),
     "steering": ("plain vs predictive SPEC 5 steering on the waypoints course",
                  {"seed": 0, "insects": 3, "trials": 3, "workers": None, "scheduler": None}),
+    "classifier": ("the shipped human classifier on held-out scenes (other seeds) and on a "
+                   "shifted domain, by distance band", {"seed": 0, "scenes": 2000}),
 }
 STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "workers", "scheduler",
-                 "frames", "variant", "mode", "oven_c")
+                 "frames", "variant", "mode", "oven_c", "scenes")
 # Studies whose trials run on cyborgsim.studies.runner: --workers, --scheduler, resumable --out.
 RUNNER_STUDIES = ("natural", "wallbox", "oven", "steering")
 
@@ -144,11 +146,22 @@ def _parser() -> argparse.ArgumentParser:
                         "cluster whose scheduler is at ADDRESS (e.g. tcp://host:8786)")
     p.add_argument("--frames", type=_number(int, BLOB_MIN_FRAMES, 100000),
                    help="blob: noisy frames per distance")
+    p.add_argument("--scenes", type=_number(int, 10, 1000000),
+                   help="classifier: held-out scenes (the shifted domain gets half as many)")
     p.add_argument("--variant", choices=("tracking", "imu", "both"),
                    help="oven: navigation variant (both: same insects and seeds, side by side)")
     p.add_argument("--mode", choices=("plain", "predictive"), help="oven: steering rule")
     p.add_argument("--oven-c", type=_number(float, 28.0, 50.0),
                    help="oven: oven surface temperature, C (SPEC 3: 28-50)")
+    p = sub.add_parser("train", help="train an on-board model (classifier: the human check)")
+    p.add_argument("name", choices=("classifier",))
+    p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
+    p.add_argument("--seed", type=_number(int, 0, SEED_MAX), default=1,
+                   help="training data seed (default 1)")
+    p.add_argument("--scenes", type=_number(int, 10, 1000000), default=5000,
+                   help="training scenes, 2 frames each (default 5000)")
+    p.add_argument("--install", action="store_true",
+                   help="also copy the model and manifest into controllers/data (shipped)")
     p = sub.add_parser("bench", help="speed benchmarks; writes summary.json")
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
     p.add_argument("--quick", action="store_true", help="shorter runs (less precise)")
@@ -221,6 +234,10 @@ def _run_study(args: argparse.Namespace) -> dict:
 
             run = imu.run_imu2d_study if args.name == "imu2d" else imu.run_imu3d_study
             summary = run(staging, o["insects"], o["trials"], o["seed"], o["duration"])
+        elif args.name == "classifier":
+            from cyborgsim.studies.classifier import run_classifier_study
+
+            summary = run_classifier_study(staging, seed=o["seed"], n_scenes=o["scenes"])
         else:
             from cyborgsim.studies.blob import run_blob_study
 
@@ -269,6 +286,18 @@ def _run_runner_study(args: argparse.Namespace, out: Path, o: dict[str, object])
     return summary
 
 
+def _run_train(args: argparse.Namespace) -> dict:
+    from cyborgsim.training import train_classifier
+
+    out = args.out or default_out_dir("train-classifier")
+    _check_out(out)
+    with staged_output(out) as staging:
+        summary = train_classifier(staging, data_seed=args.seed, n_scenes=args.scenes,
+                                   install=args.install)
+    print(f"wrote {out}")
+    return summary
+
+
 def _run_bench(args: argparse.Namespace) -> dict:
     from cyborgsim import bench
 
@@ -288,6 +317,9 @@ def _run_bench(args: argparse.Namespace) -> dict:
         summary["estimator_max_update_us"] = max(v["update_us"] for v in updates)
         summary["estimator_max_state_bytes"] = max(v["state_bytes"] for v in updates)
         summary.update(bench_thermal(repeats=10 if args.quick else 50))
+        from cyborgsim.studies.classifier import bench_classifier
+
+        summary.update(bench_classifier(repeats=5 if args.quick else 20))
         write_json(staging / "summary.json", summary)
     print(f"wrote {out}")
     return summary
@@ -300,7 +332,8 @@ def main(argv: list[str] | None = None) -> int:
         args = _parser().parse_args(argv)
     except SystemExit as done:  # --help, or a usage error already printed in one line
         return int(done.code or 0)
-    handlers = {"scenario": _run_scenario, "study": _run_study, "bench": _run_bench}
+    handlers = {"scenario": _run_scenario, "study": _run_study, "train": _run_train,
+                "bench": _run_bench}
     try:
         summary = handlers[args.command](args)
     except (ScenarioError, FileExistsError) as err:
