@@ -196,7 +196,7 @@ CASES = [
          ["study", "response", "--insects", "2", "--out", "{tmp}/out"], 130, ("wrote",),
          signals=((5.0, signal.SIGINT),), kept=True),
     Case("blob-sigterm-keeps-finished-distances", {},
-         ["study", "blob", "--frames", "400", "--out", "{tmp}/out"], 143, ("interrupted",),
+         ["study", "blob", "--frames", "5000", "--out", "{tmp}/out"], 143, ("interrupted",),
          signals=((4.0, signal.SIGTERM),), kept=True),
     Case("imu2d-sigint-keeps-finished-trials", {},
          ["study", "imu2d", "--insects", "1", "--trials", "1", "--out", "{tmp}/out"], 130,
