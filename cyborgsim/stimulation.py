@@ -54,7 +54,9 @@ def command_error(cmd: object, limits: StimulatorLimits = HARDWARE) -> str | Non
     if not isinstance(cmd.channel, Channel):
         return (f"unknown stimulus channel {cmd.channel!r}; allowed: "
                 + ", ".join(c.value for c in Channel))
-    for name, (lo, hi) in dataclasses.asdict(limits).items():
+    for field in dataclasses.fields(limits):  # fields, not asdict: no deep copy per command
+        name = field.name
+        lo, hi = getattr(limits, name)
         value = getattr(cmd, name)
         if isinstance(value, bool) or not isinstance(value, int | float) \
                 or not math.isfinite(value):
