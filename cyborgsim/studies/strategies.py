@@ -1,0 +1,228 @@
+"""Exploration-strategy study (SPEC section 7) in the kinematic world, trials on the runner.
+
+Arena 20 m x 20 m, start (-9.5, -9.5) m with a heading drawn per trial, 24 simulated hours,
+five behaviours: ``natural`` (the natural-walk state machine, no stimulation) and the four
+strategies of ``controllers.exploration`` driving the waypoint follower with the tracking pose
+(the source's wheeled robot in ARGoS knew its position). Two scenarios: ``coverage`` (no
+target; coverage % over time) and ``target`` (one target at (4.0, -4.5) m, detected within
+0.5 m; search time, success within the run). Trial k of a behaviour and scenario uses insect
+k mod 4 of the lab cohort (``cyborgsim.insect.cohort``) and its own seed; both scenarios use
+the same insects and seeds.
+
+Coverage definition (``cyborgsim.studies.coverage``): the share of the arena's 10 cm cells
+whose centre has come within the 0.5 m detection radius of the insect -- the area the human
+detector has swept, which is what a search needs; ``cell_coverage_pct_at_h`` also gives the
+SPEC section 8 definition (cells of 10 cm crossed by the thorax).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from controllers.exploration import STRATEGIES, Explorer, check_strategy
+from cyborgsim.insect import LAB_COHORT_SIZE, cohort
+from cyborgsim.kinematic import KinematicArena, KinematicParams, KinematicWorld
+from cyborgsim.outputs import write_json
+from cyborgsim.studies import coverage
+from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
+
+BEHAVIOURS = ("natural", *STRATEGIES)
+SCENARIOS = ("coverage", "target")
+ARENA_M = (20.0, 20.0)
+START_M = (-9.5, -9.5)
+TARGET_M = (4.0, -4.5)
+REPORT_HOURS = (1, 6, 12, 24)
+CURVE_STEP_S = 900.0  # coverage curves every 15 min
+EXAMPLE_STEP_S = 20.0  # decimation of the example trajectory
+
+
+def check_behaviour(name: str) -> str:
+    if name != "natural":
+        check_strategy(name)
+    return name
+
+
+def run_episode(behaviour: str, seed: int, insect: int, hours: float,
+                target_m: tuple[float, float] | None, arena_m: tuple[float, float] = ARENA_M,
+                start_m: tuple[float, float] = START_M,
+                params: KinematicParams | None = None):
+    """One insect in the kinematic arena; returns (world, insect, explorer or None)."""
+    check_behaviour(behaviour)
+    arena = KinematicArena(arena_m)
+    world = KinematicWorld(arena, params)
+    rng = np.random.default_rng([seed, 0xE7])
+    yaw = float(rng.uniform(-math.pi, math.pi))
+    explorer = None
+    if behaviour != "natural":
+        explorer = Explorer(behaviour, arena.bounds_m(), np.random.default_rng([seed, 0xC7]))
+    profile = cohort(max(insect + 1, LAB_COHORT_SIZE), 0)[insect]
+    ins = world.add_insect(profile, start_m[0], start_m[1], yaw, seed, "natural", explorer,
+                           tracking=True, target_m=target_m)
+    world.run(hours * 3600.0, stop_on_detection=target_m is not None)
+    return world, ins, explorer
+
+
+def strategy_trial(params: dict) -> dict:
+    """One trial (runner function): params behaviour, scenario, seed, insect, hours, example."""
+    t0 = time.process_time()
+    target = tuple(params["target_m"]) if params["scenario"] == "target" else None
+    world, ins, _ = run_episode(params["behaviour"], params["seed"], params["insect"],
+                                params["hours"], target, tuple(params["arena_m"]),
+                                tuple(params["start_m"]))
+    path = np.array(ins.path)
+    out = {"detected_s": ins.detected_t, "end_s": float(path[-1, 0]),
+           "distance_m": float(np.hypot(np.diff(path[:, 1]), np.diff(path[:, 2])).sum()),
+           "events": len(path), "controller_calls": ins.controller_calls}
+    if target is None:
+        bounds = world.arena.bounds_m()
+        crossed = coverage.first_visits(path, bounds)
+        times = np.arange(0.0, params["hours"] * 3600.0 + 1.0, CURVE_STEP_S)
+        out["curve_t_s"] = times.tolist()
+        out["coverage_pct"] = coverage.coverage_pct(
+            coverage.swept(crossed, world.params.detection_radius_m), times).tolist()
+        out["cell_coverage_pct"] = coverage.coverage_pct(crossed, times).tolist()
+    if params["example"]:
+        keep = np.searchsorted(path[:, 0], np.arange(0.0, path[-1, 0], EXAMPLE_STEP_S))
+        out["example_path"] = path[np.append(keep, len(path) - 1), :3].round(3).tolist()
+    out["cpu_s"] = time.process_time() - t0
+    return out
+
+
+def _mean_sd(values: list[float]) -> dict:
+    a = np.asarray(values, dtype=float)
+    if a.size == 0:
+        return {"mean": None, "sd": None, "n": 0}
+    return {"mean": float(a.mean()), "sd": float(a.std(ddof=1)) if a.size > 1 else 0.0,
+            "n": int(a.size)}
+
+
+def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, seed: int = 0,
+                       config: RunnerConfig = RunnerConfig(),
+                       behaviours: tuple[str, ...] = BEHAVIOURS) -> dict:
+    """SPEC section 7 study; writes summary.json and plots into out_dir."""
+    for b in behaviours:
+        check_behaviour(b)
+    if not (trials >= 1 and hours > 0):
+        raise ValueError(f"need trials >= 1 and hours > 0, got {trials}, {hours}")
+    arena = KinematicArena(ARENA_M)
+    for name, point in (("start", START_M), ("target", TARGET_M)):
+        if not arena.contains(*point):
+            raise ValueError(f"{name} {point} m is outside the {ARENA_M} m arena")
+    jobs = [Trial(f"{b}-{sc}-{k:03d}", {
+        "behaviour": b, "scenario": sc, "seed": seed * 100000 + k, "insect": k % LAB_COHORT_SIZE,
+        "hours": hours, "example": k == 0, "arena_m": list(ARENA_M), "start_m": list(START_M),
+        "target_m": list(TARGET_M)}) for sc in SCENARIOS for b in behaviours
+        for k in range(trials)]
+    # Longest first (coverage runs go the full time), so the last ones do not run alone.
+    jobs.sort(key=lambda j: (j.params["scenario"] != "coverage", j.params["behaviour"] ==
+                             "natural"))
+    t0 = time.perf_counter()
+    done = run_trials(strategy_trial, jobs, out_dir / "trials", config, desc="strategies")
+    wall = time.perf_counter() - t0
+    res = done.results
+    summary: dict = {
+        "protocol": {"arena_m": list(ARENA_M), "start_m": list(START_M),
+                     "target_m": list(TARGET_M), "detection_radius_m": 0.5,
+                     "hours": hours, "trials_per_behaviour_and_scenario": trials,
+                     "seed": seed, "world": "kinematic (cyborgsim.kinematic)",
+                     "coverage": "share of 10 cm cells whose centre came within 0.5 m of the "
+                                 "insect (detector swept); cell_coverage: 10 cm cells crossed",
+                     "pose": "tracking (as the source's robot)", "navigator":
+                         "controllers.waypoints.WaypointFollower"},
+        "runner": done.summary(), "study_wall_clock_s": wall,
+        "cpu_s_per_trial": _mean_sd([r["cpu_s"] for r in res.values()]),
+        "behaviours": {}}
+    for b in behaviours:
+        cov = [res[j.key] for j in jobs if j.key in res and j.params["behaviour"] == b
+               and j.params["scenario"] == "coverage"]
+        tgt = [res[j.key] for j in jobs if j.key in res and j.params["behaviour"] == b
+               and j.params["scenario"] == "target"]
+        entry: dict = {"coverage_pct_at_h": {}, "cell_coverage_pct_at_h": {}}
+        for h in REPORT_HOURS:
+            if h <= hours + 1e-9 and cov:
+                i = int(np.searchsorted(cov[0]["curve_t_s"], h * 3600.0 - 1e-6))
+                entry["coverage_pct_at_h"][str(h)] = _mean_sd([c["coverage_pct"][i]
+                                                               for c in cov])
+                entry["cell_coverage_pct_at_h"][str(h)] = _mean_sd(
+                    [c["cell_coverage_pct"][i] for c in cov])
+        found = [r["detected_s"] / 60.0 for r in tgt if r["detected_s"] is not None]
+        entry["search_time_min"] = _mean_sd(found)
+        entry["success_rate"] = len(found) / len(tgt) if tgt else None
+        entry["distance_m_per_h"] = _mean_sd([c["distance_m"] / (c["end_s"] / 3600.0)
+                                              for c in cov])
+        entry["cpu_s_per_trial"] = _mean_sd([r["cpu_s"] for r in cov + tgt])
+        summary["behaviours"][b] = entry
+    if done.interrupted:
+        summary["interrupted"] = True
+    write_json(out_dir / "summary.json", summary)
+    _plot(out_dir, jobs, res, behaviours, hours)
+    return summary
+
+
+def _plot(out_dir: Path, jobs: list[Trial], res: dict, behaviours: tuple[str, ...],
+          hours: float) -> None:
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for b in behaviours:
+        cov = [res[j.key] for j in jobs if j.key in res and j.params["behaviour"] == b
+               and j.params["scenario"] == "coverage"]
+        if not cov:
+            continue
+        t = np.array(cov[0]["curve_t_s"]) / 3600.0
+        c = np.array([r["coverage_pct"] for r in cov])
+        m, s = c.mean(axis=0), c.std(axis=0, ddof=1) if len(c) > 1 else np.zeros(len(t))
+        ax.plot(t, m, label=b)
+        ax.fill_between(t, m - s, m + s, alpha=0.2)
+    ax.set_xlabel("time (h)")
+    ax.set_ylabel("coverage (% of arena swept by the 0.5 m detector)")
+    ax.legend()
+    ax.set_title("Coverage, 20 m x 20 m arena (mean +- sd)")
+    fig.tight_layout()
+    fig.savefig(out_dir / "coverage.png", dpi=120)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    data, labels = [], []
+    for b in behaviours:
+        found = [res[j.key]["detected_s"] / 60.0 for j in jobs if j.key in res
+                 and j.params["behaviour"] == b and j.params["scenario"] == "target"
+                 and res[j.key]["detected_s"] is not None]
+        data.append(found if found else [np.nan])
+        tried = sum(1 for j in jobs if j.key in res and j.params["behaviour"] == b
+                    and j.params["scenario"] == "target")
+        labels.append(f"{b}\n{len(found)}/{tried} found")
+    ax.boxplot(data, showfliers=False)
+    for i, d in enumerate(data, start=1):
+        ax.plot(np.full(len(d), i) + np.random.default_rng(i).uniform(-0.15, 0.15, len(d)),
+                d, ".", alpha=0.6)
+    ax.set_xticks(range(1, len(labels) + 1), labels)
+    ax.set_ylabel("search time (min), successes only")
+    ax.set_title(f"Target at {TARGET_M} m within {hours:g} h")
+    fig.tight_layout()
+    fig.savefig(out_dir / "search_time.png", dpi=120)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, len(behaviours), figsize=(3.2 * len(behaviours), 3.4))
+    for ax, b in zip(np.atleast_1d(axes), behaviours, strict=True):
+        ex = [res[j.key] for j in jobs if j.key in res and j.params["behaviour"] == b
+              and j.params["scenario"] == "coverage" and j.params["example"]]
+        if ex:
+            p = np.array(ex[0]["example_path"])
+            ax.plot(p[:, 1], p[:, 2], lw=0.4)
+        ax.plot(*START_M, "go", ms=4)
+        ax.plot(*TARGET_M, "r*", ms=6)
+        ax.set_xlim(-10, 10)
+        ax.set_ylim(-10, 10)
+        ax.set_aspect("equal")
+        ax.set_title(b)
+    fig.suptitle("Example trajectory per behaviour (coverage scenario, trial 0)")
+    fig.tight_layout()
+    fig.savefig(out_dir / "trajectories.png", dpi=120)
+    plt.close(fig)
