@@ -7,10 +7,11 @@ import json
 import sys
 from pathlib import Path
 
-from cyborgsim.outputs import default_out_dir, staged_output, write_json
+from cyborgsim.outputs import default_out_dir, resumable_output, staged_output, write_json
 from cyborgsim.schema import ScenarioError
 
-STUDIES = ("gait", "response", "natural", "wallbox", "blob", "imu2d", "imu3d")
+STUDIES = ("gait", "response", "natural", "wallbox", "blob", "imu2d", "imu3d", "fidelity",
+           "strategies", "imu-explore")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -40,6 +41,13 @@ def _parser() -> argparse.ArgumentParser:
                         "one per CPU core)")
     p.add_argument("--frames", type=_positive_int, default=200,
                    help="blob: noisy frames per distance")
+    p.add_argument("--hours", type=_positive_float, default=24.0,
+                   help="strategies: simulated hours per trial")
+    p.add_argument("--workers", type=_positive_int,
+                   help="fidelity, strategies, imu-explore: Dask worker processes "
+                        "(default: one per core)")
+    p.add_argument("--scheduler", help="fidelity, strategies, imu-explore: address of an "
+                                       "existing Dask scheduler (default: a local cluster)")
     p = sub.add_parser("bench", help="speed benchmarks; writes summary.json")
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
     p.add_argument("--quick", action="store_true", help="shorter runs (less precise)")
@@ -80,6 +88,12 @@ def _run_scenario(args: argparse.Namespace) -> dict:
 
 def _run_study(args: argparse.Namespace) -> dict:
     out = args.out or default_out_dir(f"study-{args.name}")
+    if args.name in ("fidelity", "strategies", "imu-explore"):
+        with resumable_output(out, f"study {args.name}") as stage:
+            summary = _run_exploration_study(args, stage.path)
+            stage.finished = not summary.get("interrupted", False)
+        print(f"wrote {out if stage.finished else stage.path}")
+        return summary
     with staged_output(out) as staging:
         if args.name == "gait":
             from cyborgsim.studies.gait import run_gait_study
@@ -113,6 +127,29 @@ def _run_study(args: argparse.Namespace) -> dict:
             summary = run_blob_study(staging, frames_per_distance=args.frames, seed=args.seed)
     print(f"wrote {out}")
     return summary
+
+
+def _run_exploration_study(args: argparse.Namespace, staging: Path) -> dict:
+    """Issue 11 studies, on the Dask study runner; bad parameters exit 2."""
+    from cyborgsim.studies.runner import RunnerConfig
+
+    config = RunnerConfig(workers=args.workers, scheduler=args.scheduler)
+    try:
+        if args.name == "strategies":
+            from cyborgsim.studies.strategies import run_strategy_study
+
+            return run_strategy_study(staging, args.trials or 30, args.hours, args.seed, config)
+        if args.name == "fidelity":
+            from cyborgsim.studies.fidelity import run_fidelity_study
+
+            return run_fidelity_study(staging, args.minutes or 10.0, args.insects or 3,
+                                      seed=args.seed, config=config)
+        from cyborgsim.studies.imu_explore import run_imu_explore_study
+
+        return run_imu_explore_study(staging, args.insects or 3, args.trials or 3,
+                                     args.minutes or 10.0, args.seed, config)
+    except ValueError as err:
+        raise ScenarioError(f"study {args.name}: {err}") from None
 
 
 def _run_bench(args: argparse.Namespace) -> dict:

@@ -42,7 +42,7 @@ def first_visits(path: np.ndarray, bounds_m: tuple[float, float, float, float],
 
 def swept(first: np.ndarray, radius_m: float, cell_m: float = 0.1) -> np.ndarray:
     """First time each cell's centre came within radius_m of a crossed cell's centre, s."""
-    reach = int(math.floor(radius_m / cell_m))
+    reach = math.floor(radius_m / cell_m + 1e-9)
     ny, nx = first.shape
     out = np.full_like(first, np.inf)
     for dy in range(-reach, reach + 1):

@@ -105,7 +105,7 @@ def _mean_sd(values: list[float]) -> dict:
 
 
 def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, seed: int = 0,
-                       config: RunnerConfig = RunnerConfig(),
+                       config: RunnerConfig | None = None,
                        behaviours: tuple[str, ...] = BEHAVIOURS) -> dict:
     """SPEC section 7 study; writes summary.json and plots into out_dir."""
     for b in behaviours:
@@ -125,7 +125,8 @@ def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, see
     jobs.sort(key=lambda j: (j.params["scenario"] != "coverage", j.params["behaviour"] ==
                              "natural"))
     t0 = time.perf_counter()
-    done = run_trials(strategy_trial, jobs, out_dir / "trials", config, desc="strategies")
+    done = run_trials(strategy_trial, jobs, out_dir / "trials", config or RunnerConfig(),
+                      desc="strategies")
     wall = time.perf_counter() - t0
     res = done.results
     summary: dict = {
