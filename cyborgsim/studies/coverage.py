@@ -27,11 +27,15 @@ def resample(path: np.ndarray, spacing_m: float) -> np.ndarray:
 
 
 def first_visits(path: np.ndarray, bounds_m: tuple[float, float, float, float],
-                 cell_m: float = 0.1) -> np.ndarray:
-    """Grid (ny, nx) of the time each cell was first crossed, s (inf: never)."""
+                 cell_m: float = 0.1, drop_outside: bool = False) -> np.ndarray:
+    """Grid (ny, nx) of the time each cell was first crossed, s (inf: never). Points outside
+    the bounds count for the nearest edge cell, or for nothing with ``drop_outside``."""
     xmin, ymin, xmax, ymax = bounds_m
     nx, ny = round((xmax - xmin) / cell_m), round((ymax - ymin) / cell_m)
     pts = resample(path, cell_m / 5.0)
+    if drop_outside:
+        pts = pts[(pts[:, 1] >= xmin) & (pts[:, 1] <= xmax) & (pts[:, 2] >= ymin)
+                  & (pts[:, 2] <= ymax)]
     ix = np.clip(((pts[:, 1] - xmin) / cell_m).astype(int), 0, nx - 1)
     iy = np.clip(((pts[:, 2] - ymin) / cell_m).astype(int), 0, ny - 1)
     cells, first = np.unique(iy * nx + ix, return_index=True)
