@@ -204,7 +204,7 @@ class KinematicImu:
         self.rng = rng
         self._block_t = -math.inf
         self._z = 0.0
-        self._pool = np.empty((0, 3))
+        self._pool: list[float] = []
         self._pool_index = 0
 
     def sample(self, t_s: float, yaw_rad: float, speed_mps: float,
@@ -218,15 +218,17 @@ class KinematicImu:
         else:
             ln_var = imu_fit.LN_STAND_VAR_MEAN + imu_fit.LN_STAND_VAR_SD * self._z
         sd = math.sqrt(math.exp(ln_var) / 3.0)  # trace variance split over three axes
-        if self._pool_index >= len(self._pool):
-            self._pool = self.rng.standard_normal((1024, 3))
-            self._pool_index = 0
-        noise = self._pool[self._pool_index] * sd
-        self._pool_index += 1
-        noise[2] += GRAVITY_MPS2
-        half = yaw_rad / 2
-        return ImuSample(t_s, noise, np.array([0.0, 0.0, yaw_rate_radps]),
-                         np.array([math.cos(half), 0.0, 0.0, math.sin(half)]))
+        i = self._pool_index
+        if i >= len(self._pool):
+            self._pool = self.rng.standard_normal(3072).tolist()
+            i = 0
+        pool = self._pool
+        self._pool_index = i + 3
+        half = 0.5 * yaw_rad
+        return ImuSample(t_s, np.array((pool[i] * sd, pool[i + 1] * sd,
+                                        pool[i + 2] * sd + GRAVITY_MPS2)),
+                         np.array((0.0, 0.0, yaw_rate_radps)),
+                         np.array((math.cos(half), 0.0, 0.0, math.sin(half))))
 
 
 @dataclasses.dataclass
@@ -387,22 +389,29 @@ class KinematicWorld:
     def _move(self, ins: KinematicInsect, dt: float, v: float, w: float,
               d_wall: float) -> None:
         x0, y0, yaw0 = ins.x, ins.y, ins.yaw
-        if abs(w) * dt > 1e-9:
+        if w != 0.0:
             yaw1 = yaw0 + w * dt
-            x1 = x0 + v / w * (math.sin(yaw1) - math.sin(yaw0))
-            y1 = y0 - v / w * (math.cos(yaw1) - math.cos(yaw0))
+            r = v / w
+            s0, c0, s1, c1 = math.sin(yaw0), math.cos(yaw0), math.sin(yaw1), math.cos(yaw1)
+            x1, y1 = x0 + r * (s1 - s0), y0 - r * (c1 - c0)
+            cm, sm = c0 + c1, s0 + s1  # direction of the mean heading (unnormalised)
+            norm = math.hypot(cm, sm)
+            cm, sm = (cm / norm, sm / norm) if norm > 1e-12 else (c0, s0)
+            if yaw1 >= math.pi or yaw1 < -math.pi:
+                yaw1 = (yaw1 + math.pi) % (2.0 * math.pi) - math.pi
         else:
             yaw1 = yaw0
-            x1, y1 = x0 + v * dt * math.cos(yaw0), y0 + v * dt * math.sin(yaw0)
-        if v > 0.0 and v * dt >= d_wall - self.params.clearance_m:
-            x1, y1 = self.arena.confine(x1, y1, self.params.clearance_m)
-        mx, my = x1 - x0, y1 - y0
-        yaw1 = (yaw1 + math.pi) % (2.0 * math.pi) - math.pi
-        ins.speed = (mx * math.cos(0.5 * (yaw0 + yaw1)) + my * math.sin(0.5 * (yaw0 + yaw1))) \
-            / dt if v > 0.0 else 0.0
+            cm, sm = math.cos(yaw0), math.sin(yaw0)
+            x1, y1 = x0 + v * dt * cm, y0 + v * dt * sm
+        if v > 0.0:
+            if v * dt >= d_wall - self.params.clearance_m:
+                x1, y1 = self.arena.confine(x1, y1, self.params.clearance_m)
+            ins.speed = ((x1 - x0) * cm + (y1 - y0) * sm) / dt
+        else:
+            ins.speed = 0.0
         ins.yaw_rate = w
         if ins.target is not None and ins.detected_t is None:
-            self._detect(ins, x0, y0, mx, my, dt)
+            self._detect(ins, x0, y0, x1 - x0, y1 - y0, dt)
         ins.x, ins.y, ins.yaw = x1, y1, yaw1
         ins.t += dt
         ins.path.append((ins.t, x1, y1, yaw1))

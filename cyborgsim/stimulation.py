@@ -41,6 +41,7 @@ class StimulatorLimits:
 
 
 HARDWARE = StimulatorLimits()
+_LIMIT_NAMES = tuple(f.name for f in dataclasses.fields(StimulatorLimits))
 THRESHOLD_AMPLITUDE_V = 0.5
 SPEED_GAIN_PER_V = 0.126
 TURN_GAIN_PER_V = -0.13
@@ -54,8 +55,7 @@ def command_error(cmd: object, limits: StimulatorLimits = HARDWARE) -> str | Non
     if not isinstance(cmd.channel, Channel):
         return (f"unknown stimulus channel {cmd.channel!r}; allowed: "
                 + ", ".join(c.value for c in Channel))
-    for field in dataclasses.fields(limits):  # fields, not asdict: no deep copy per command
-        name = field.name
+    for name in _LIMIT_NAMES:  # not asdict: no deep copy per command
         lo, hi = getattr(limits, name)
         value = getattr(cmd, name)
         if isinstance(value, bool) or not isinstance(value, int | float) \

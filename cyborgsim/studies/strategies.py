@@ -84,7 +84,8 @@ def strategy_trial(params: dict) -> dict:
     if target is None:
         bounds = world.arena.bounds_m()
         crossed = coverage.first_visits(path, bounds)
-        times = np.arange(0.0, params["hours"] * 3600.0 + 1.0, CURVE_STEP_S)
+        end = params["hours"] * 3600.0
+        times = np.append(np.arange(0.0, end - 1e-6, CURVE_STEP_S), end)
         out["curve_t_s"] = times.tolist()
         out["coverage_pct"] = coverage.coverage_pct(
             coverage.swept(crossed, world.params.detection_radius_m), times).tolist()

@@ -1,0 +1,118 @@
+"""The kinematic world: determinism, walls, the same controllers as the physics, the IMU
+model, small study runs and bad input."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controllers.exploration import Explorer, ImuPose
+from controllers.localization import ImprovedVarianceEstimator
+from cyborgsim.insect import cohort
+from cyborgsim.kinematic import KinematicArena, KinematicBox, KinematicParams, KinematicWorld
+from cyborgsim.natural import State
+from cyborgsim.studies import fidelity, strategies
+from cyborgsim.studies.coverage import coverage_pct, first_visits, swept
+
+ROOT = Path(__file__).resolve().parents[1]
+PROFILE = cohort(4)[0]
+
+
+def _path(seed: int, behaviour: str = "levy", minutes: float = 5.0) -> np.ndarray:
+    _, ins, _ = strategies.run_episode(behaviour, seed, 0, minutes / 60.0, None, (4.0, 4.0),
+                                       (0.0, 0.0))
+    return np.array(ins.path)
+
+
+def test_same_seed_same_path_other_seed_other_path():
+    a, b, c = _path(1), _path(1), _path(2)
+    assert np.array_equal(a, b)
+    assert a.shape != c.shape or not np.allclose(a, c)
+
+
+def test_natural_walk_captures_walls_and_stays_inside():
+    arena = KinematicArena((1.0, 1.0), [KinematicBox(0.2, 0.2, 0.1, 0.1, 0.05)])
+    world = KinematicWorld(arena)
+    ins = world.add_insect(PROFILE, 0.0, -0.3, -math.pi / 2, seed=5)
+    states = set()
+    for k in range(1, 600):
+        world.run(k * 1.0)
+        states.add(ins.brain.behaviour.state)
+        assert arena.contains(ins.x, ins.y, world.params.clearance_m - 1e-9)
+        if arena.boxes and abs(ins.x - 0.2) < 0.05 + 0.02 and abs(ins.y - 0.2) < 0.05 + 0.02:
+            pytest.fail("entered the tall box")
+    assert State.WALL_WALK in states and State.STOP in states
+
+
+def test_the_same_controller_class_runs_in_both_worlds():
+    from cyborgsim.studies.fidelity import _physics_path
+
+    path, explorer = _physics_path("uniform", 3, 0, 0.1)  # 6 s of physics
+    assert explorer.destinations and path[-1, 0] == pytest.approx(6.0)
+    _, ins, kin_explorer = strategies.run_episode("uniform", 3, 0, 0.1 / 60, None,
+                                                  fidelity.ARENA_M, fidelity.START_M)
+    assert type(kin_explorer) is type(explorer) and kin_explorer.destinations
+    assert ins.controller_calls >= 10  # one per 0.5 s pulse train
+
+
+def test_imu_stream_drives_an_imu_estimator_near_the_truth():
+    arena = KinematicArena((4.0, 4.0))
+    world = KinematicWorld(arena, KinematicParams(imu_stream=True))
+    # improved-estimator gain as calibrated on the physics for insect 0 (~0.059)
+    estimator = ImprovedVarianceEstimator(gain=0.059, mode="2d")
+    ex = Explorer("levy", arena.bounds_m(), np.random.default_rng(0),
+                  pose=ImuPose(estimator, (0.0, 0.0)))
+    ins = world.add_insect(PROFILE, 0.0, 0.0, 0.0, seed=2, controller=ex, tracking=False)
+    world.run(30.0)
+    p = np.array(ins.path)
+    true_distance = np.hypot(np.diff(p[:, 1]), np.diff(p[:, 2])).sum()
+    assert ins.controller_calls == pytest.approx(3000, abs=2)
+    assert 0.5 < estimator.distance_m / true_distance < 2.0
+
+
+def test_target_detection_within_radius():
+    world = KinematicWorld(KinematicArena((20.0, 20.0)))
+    ins = world.add_insect(PROFILE, 0.0, 0.0, 0.0, seed=0, behaviour="steady",
+                           target_m=(1.0, 0.0))
+    world.run(100.0, stop_on_detection=True)
+    # steady walk at the natural speed straight at the target: 0.5 m to go
+    assert ins.detected_t == pytest.approx(0.5 / PROFILE.natural_speed_mps, rel=1e-6)
+
+
+def test_coverage_definitions():
+    path = np.array([[0.0, -0.95, 0.05, 0.0], [10.0, 0.95, 0.05, 0.0]])
+    crossed = first_visits(path, (-1.0, -1.0, 1.0, 1.0))
+    assert coverage_pct(crossed, np.array([10.0]))[0] == pytest.approx(5.0)  # 20 of 400
+    disc = swept(crossed, 0.5)
+    assert coverage_pct(disc, np.array([10.0]))[0] > 40.0
+
+
+def test_small_strategy_and_fidelity_trials():
+    out = strategies.strategy_trial({"behaviour": "brownian", "scenario": "coverage",
+                                     "seed": 1, "insect": 0, "hours": 0.05, "example": True,
+                                     "arena_m": [20.0, 20.0], "start_m": [-9.5, -9.5],
+                                     "target_m": [4.0, -4.5]})
+    cov = np.array(out["coverage_pct"])
+    assert np.all(np.diff(cov) >= 0) and cov[-1] > 0 and out["example_path"]
+    m = fidelity.metrics(_path(4, "natural", 2.0), None)
+    assert set(m) == {"speed_mps", "turn_rate_dps", "coverage_pct", "wall_share"}
+
+
+def test_bad_input():
+    world = KinematicWorld(KinematicArena((20.0, 20.0)))
+    with pytest.raises(ValueError, match="outside"):
+        world.add_insect(PROFILE, 10.5, 0.0, 0.0, seed=0)
+    with pytest.raises(ValueError, match=r"target .* outside"):
+        world.add_insect(PROFILE, 0.0, 0.0, 0.0, seed=0, target_m=(30.0, 0.0))
+    with pytest.raises(ValueError, match="unknown exploration strategy"):
+        strategies.run_episode("spiral", 0, 0, 0.01, None)
+    with pytest.raises(ValueError, match="must be > 0"):
+        KinematicParams(poll_s=0.0)
+    r = subprocess.run([sys.executable, "-m", "cyborgsim", "study", "strategies", "--hours",
+                        "-1"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--hours" in r.stderr
