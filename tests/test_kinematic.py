@@ -116,3 +116,13 @@ def test_bad_input():
     r = subprocess.run([sys.executable, "-m", "cyborgsim", "study", "strategies", "--hours",
                         "-1"], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "--hours" in r.stderr
+
+
+def test_study_refuses_start_or_target_outside_and_unknown_behaviour(tmp_path):
+    with pytest.raises(ValueError, match=r"start .* outside"):
+        strategies.run_strategy_study(tmp_path, 1, 0.01, start_m=(-12.0, 0.0))
+    with pytest.raises(ValueError, match=r"target .* outside"):
+        strategies.run_strategy_study(tmp_path, 1, 0.01, target_m=(4.0, 10.5))
+    with pytest.raises(ValueError, match="unknown exploration strategy"):
+        strategies.run_strategy_study(tmp_path, 1, 0.01, behaviours=("natural", "spiral"))
+    assert not any(tmp_path.iterdir())  # nothing half-written

@@ -107,20 +107,22 @@ def _mean_sd(values: list[float]) -> dict:
 
 def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, seed: int = 0,
                        config: RunnerConfig | None = None,
-                       behaviours: tuple[str, ...] = BEHAVIOURS) -> dict:
+                       behaviours: tuple[str, ...] = BEHAVIOURS,
+                       start_m: tuple[float, float] = START_M,
+                       target_m: tuple[float, float] = TARGET_M) -> dict:
     """SPEC section 7 study; writes summary.json and plots into out_dir."""
     for b in behaviours:
         check_behaviour(b)
     if not (trials >= 1 and hours > 0):
         raise ValueError(f"need trials >= 1 and hours > 0, got {trials}, {hours}")
     arena = KinematicArena(ARENA_M)
-    for name, point in (("start", START_M), ("target", TARGET_M)):
+    for name, point in (("start", start_m), ("target", target_m)):
         if not arena.contains(*point):
             raise ValueError(f"{name} {point} m is outside the {ARENA_M} m arena")
     jobs = [Trial(f"{b}-{sc}-{k:03d}", {
         "behaviour": b, "scenario": sc, "seed": seed * 100000 + k, "insect": k % LAB_COHORT_SIZE,
-        "hours": hours, "example": k == 0, "arena_m": list(ARENA_M), "start_m": list(START_M),
-        "target_m": list(TARGET_M)}) for sc in SCENARIOS for b in behaviours
+        "hours": hours, "example": k == 0, "arena_m": list(ARENA_M), "start_m": list(start_m),
+        "target_m": list(target_m)}) for sc in SCENARIOS for b in behaviours
         for k in range(trials)]
     # Longest first (coverage runs go the full time), so the last ones do not run alone.
     jobs.sort(key=lambda j: (j.params["scenario"] != "coverage", j.params["behaviour"] ==
@@ -131,8 +133,8 @@ def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, see
     wall = time.perf_counter() - t0
     res = done.results
     summary: dict = {
-        "protocol": {"arena_m": list(ARENA_M), "start_m": list(START_M),
-                     "target_m": list(TARGET_M), "detection_radius_m": 0.5,
+        "protocol": {"arena_m": list(ARENA_M), "start_m": list(start_m),
+                     "target_m": list(target_m), "detection_radius_m": 0.5,
                      "hours": hours, "trials_per_behaviour_and_scenario": trials,
                      "seed": seed, "world": "kinematic (cyborgsim.kinematic)",
                      "coverage": "share of 10 cm cells whose centre came within 0.5 m of the "
@@ -165,12 +167,12 @@ def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, see
     if done.interrupted:
         summary["interrupted"] = True
     write_json(out_dir / "summary.json", summary)
-    _plot(out_dir, jobs, res, behaviours, hours)
+    _plot(out_dir, jobs, res, behaviours, hours, start_m, target_m)
     return summary
 
 
 def _plot(out_dir: Path, jobs: list[Trial], res: dict, behaviours: tuple[str, ...],
-          hours: float) -> None:
+          hours: float, start_m: tuple[float, float], target_m: tuple[float, float]) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for b in behaviours:
         cov = [res[j.key] for j in jobs if j.key in res and j.params["behaviour"] == b
@@ -206,7 +208,7 @@ def _plot(out_dir: Path, jobs: list[Trial], res: dict, behaviours: tuple[str, ..
                 d, ".", alpha=0.6)
     ax.set_xticks(range(1, len(labels) + 1), labels)
     ax.set_ylabel("search time (min), successes only")
-    ax.set_title(f"Target at {TARGET_M} m within {hours:g} h")
+    ax.set_title(f"Target at {tuple(target_m)} m within {hours:g} h")
     fig.tight_layout()
     fig.savefig(out_dir / "search_time.png", dpi=120)
     plt.close(fig)
@@ -218,8 +220,8 @@ def _plot(out_dir: Path, jobs: list[Trial], res: dict, behaviours: tuple[str, ..
         if ex:
             p = np.array(ex[0]["example_path"])
             ax.plot(p[:, 1], p[:, 2], lw=0.4)
-        ax.plot(*START_M, "go", ms=4)
-        ax.plot(*TARGET_M, "r*", ms=6)
+        ax.plot(*start_m, "go", ms=4)
+        ax.plot(*target_m, "r*", ms=6)
         ax.set_xlim(-10, 10)
         ax.set_ylim(-10, 10)
         ax.set_aspect("equal")
