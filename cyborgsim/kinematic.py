@@ -231,7 +231,7 @@ class KinematicImu:
                          np.array((math.cos(half), 0.0, 0.0, math.sin(half))))
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(slots=True)
 class KinematicInsect:
     """One insect of a kinematic world; ``path`` logs (t, x, y, yaw) at every event."""
 
