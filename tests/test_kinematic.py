@@ -93,7 +93,7 @@ def test_coverage_definitions():
 
 
 def test_small_strategy_and_fidelity_trials():
-    out = strategies.strategy_trial({"behaviour": "brownian", "scenario": "coverage",
+    out = strategies.strategy_trial({"behaviour": "brownian",
                                      "seed": 1, "insect": 0, "hours": 0.05, "example": True,
                                      "arena_m": [20.0, 20.0], "start_m": [-9.5, -9.5],
                                      "target_m": [4.0, -4.5]})

@@ -7,7 +7,12 @@ strategies of ``controllers.exploration`` driving the waypoint follower with the
 target; coverage % over time) and ``target`` (one target at (4.0, -4.5) m, detected within
 0.5 m; search time, success within the run). Trial k of a behaviour and scenario uses insect
 k mod 4 of the lab cohort (``cyborgsim.insect.cohort``) and its own seed; both scenarios use
-the same insects and seeds.
+the same insects and seeds. The target is passive -- nothing the insect or the backpack does
+depends on it before it is detected, and detection ends a target trial -- so the target trial
+of a seed is exactly the prefix of its coverage trial up to the first detection. Each seed is
+therefore run once for the full time with the detector watching, and gives both: the coverage
+curve (no target) and the first detection time (target; no detection within the run = failure).
+This halves the work and changes no result.
 
 Coverage definition (``cyborgsim.studies.coverage``): the share of the arena's 10 cm cells
 whose centre has come within the 0.5 m detection radius of the insect -- the area the human
@@ -35,7 +40,6 @@ from cyborgsim.studies import coverage
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 BEHAVIOURS = ("natural", *STRATEGIES)
-SCENARIOS = ("coverage", "target")
 ARENA_M = (20.0, 20.0)
 START_M = (-9.5, -9.5)
 TARGET_M = (4.0, -4.5)
@@ -53,7 +57,7 @@ def check_behaviour(name: str) -> str:
 def run_episode(behaviour: str, seed: int, insect: int, hours: float,
                 target_m: tuple[float, float] | None, arena_m: tuple[float, float] = ARENA_M,
                 start_m: tuple[float, float] = START_M,
-                params: KinematicParams | None = None):
+                params: KinematicParams | None = None, stop_on_detection: bool = True):
     """One insect in the kinematic arena; returns (world, insect, explorer or None)."""
     check_behaviour(behaviour)
     arena = KinematicArena(arena_m)
@@ -66,30 +70,29 @@ def run_episode(behaviour: str, seed: int, insect: int, hours: float,
     profile = cohort(max(insect + 1, LAB_COHORT_SIZE), 0)[insect]
     ins = world.add_insect(profile, start_m[0], start_m[1], yaw, seed, "natural", explorer,
                            tracking=True, target_m=target_m)
-    world.run(hours * 3600.0, stop_on_detection=target_m is not None)
+    world.run(hours * 3600.0, stop_on_detection=stop_on_detection and target_m is not None)
     return world, ins, explorer
 
 
 def strategy_trial(params: dict) -> dict:
-    """One trial (runner function): params behaviour, scenario, seed, insect, hours, example."""
+    """One seed of both scenarios (runner function): params behaviour, seed, insect, hours,
+    example, arena_m, start_m, target_m."""
     t0 = time.process_time()
-    target = tuple(params["target_m"]) if params["scenario"] == "target" else None
     world, ins, _ = run_episode(params["behaviour"], params["seed"], params["insect"],
-                                params["hours"], target, tuple(params["arena_m"]),
-                                tuple(params["start_m"]))
+                                params["hours"], tuple(params["target_m"]),
+                                tuple(params["arena_m"]), tuple(params["start_m"]),
+                                stop_on_detection=False)
     path = np.array(ins.path)
     out = {"detected_s": ins.detected_t, "end_s": float(path[-1, 0]),
            "distance_m": float(np.hypot(np.diff(path[:, 1]), np.diff(path[:, 2])).sum()),
            "events": len(path), "controller_calls": ins.controller_calls}
-    if target is None:
-        bounds = world.arena.bounds_m()
-        crossed = coverage.first_visits(path, bounds)
-        end = params["hours"] * 3600.0
-        times = np.append(np.arange(0.0, end - 1e-6, CURVE_STEP_S), end)
-        out["curve_t_s"] = times.tolist()
-        out["coverage_pct"] = coverage.coverage_pct(
-            coverage.swept(crossed, world.params.detection_radius_m), times).tolist()
-        out["cell_coverage_pct"] = coverage.coverage_pct(crossed, times).tolist()
+    crossed = coverage.first_visits(path, world.arena.bounds_m())
+    end = params["hours"] * 3600.0
+    times = np.append(np.arange(0.0, end - 1e-6, CURVE_STEP_S), end)
+    out["curve_t_s"] = times.tolist()
+    out["coverage_pct"] = coverage.coverage_pct(
+        coverage.swept(crossed, world.params.detection_radius_m), times).tolist()
+    out["cell_coverage_pct"] = coverage.coverage_pct(crossed, times).tolist()
     if params["example"]:
         keep = np.searchsorted(path[:, 0], np.arange(0.0, path[-1, 0], EXAMPLE_STEP_S))
         out["example_path"] = path[np.append(keep, len(path) - 1), :3].round(3).tolist()
@@ -119,14 +122,12 @@ def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, see
     for name, point in (("start", start_m), ("target", target_m)):
         if not arena.contains(*point):
             raise ValueError(f"{name} {point} m is outside the {ARENA_M} m arena")
-    jobs = [Trial(f"{b}-{sc}-{k:03d}", {
-        "behaviour": b, "scenario": sc, "seed": seed * 100000 + k, "insect": k % LAB_COHORT_SIZE,
+    jobs = [Trial(f"{b}-{k:03d}", {
+        "behaviour": b, "seed": seed * 100000 + k, "insect": k % LAB_COHORT_SIZE,
         "hours": hours, "example": k == 0, "arena_m": list(ARENA_M), "start_m": list(start_m),
-        "target_m": list(target_m)}) for sc in SCENARIOS for b in behaviours
-        for k in range(trials)]
-    # Longest first (coverage runs go the full time), so the last ones do not run alone.
-    jobs.sort(key=lambda j: (j.params["scenario"] != "coverage", j.params["behaviour"] ==
-                             "natural"))
+        "target_m": list(target_m)}) for b in behaviours for k in range(trials)]
+    # Longest first (navigated runs), so the last ones do not run alone.
+    jobs.sort(key=lambda j: j.params["behaviour"] == "natural")
     t0 = time.perf_counter()
     done = run_trials(strategy_trial, jobs, out_dir / "trials", config or RunnerConfig(),
                       desc="strategies")
@@ -136,6 +137,7 @@ def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, see
         "protocol": {"arena_m": list(ARENA_M), "start_m": list(start_m),
                      "target_m": list(target_m), "detection_radius_m": 0.5,
                      "hours": hours, "trials_per_behaviour_and_scenario": trials,
+                     "scenarios": "one run per seed serves both (the target is passive)",
                      "seed": seed, "world": "kinematic (cyborgsim.kinematic)",
                      "coverage": "share of 10 cm cells whose centre came within 0.5 m of the "
                                  "insect (detector swept); cell_coverage: 10 cm cells crossed",
@@ -145,10 +147,7 @@ def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, see
         "cpu_s_per_trial": _mean_sd([r["cpu_s"] for r in res.values()]),
         "behaviours": {}}
     for b in behaviours:
-        cov = [res[j.key] for j in jobs if j.key in res and j.params["behaviour"] == b
-               and j.params["scenario"] == "coverage"]
-        tgt = [res[j.key] for j in jobs if j.key in res and j.params["behaviour"] == b
-               and j.params["scenario"] == "target"]
+        cov = tgt = [res[j.key] for j in jobs if j.key in res and j.params["behaviour"] == b]
         entry: dict = {"coverage_pct_at_h": {}, "cell_coverage_pct_at_h": {}}
         for h in REPORT_HOURS:
             if h <= hours + 1e-9 and cov:
@@ -162,7 +161,7 @@ def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, see
         entry["success_rate"] = len(found) / len(tgt) if tgt else None
         entry["distance_m_per_h"] = _mean_sd([c["distance_m"] / (c["end_s"] / 3600.0)
                                               for c in cov])
-        entry["cpu_s_per_trial"] = _mean_sd([r["cpu_s"] for r in cov + tgt])
+        entry["cpu_s_per_trial"] = _mean_sd([r["cpu_s"] for r in cov])
         summary["behaviours"][b] = entry
     if done.interrupted:
         summary["interrupted"] = True
@@ -175,8 +174,7 @@ def _plot(out_dir: Path, jobs: list[Trial], res: dict, behaviours: tuple[str, ..
           hours: float, start_m: tuple[float, float], target_m: tuple[float, float]) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for b in behaviours:
-        cov = [res[j.key] for j in jobs if j.key in res and j.params["behaviour"] == b
-               and j.params["scenario"] == "coverage"]
+        cov = [res[j.key] for j in jobs if j.key in res and j.params["behaviour"] == b]
         if not cov:
             continue
         t = np.array(cov[0]["curve_t_s"]) / 3600.0
@@ -196,11 +194,9 @@ def _plot(out_dir: Path, jobs: list[Trial], res: dict, behaviours: tuple[str, ..
     data, labels = [], []
     for b in behaviours:
         found = [res[j.key]["detected_s"] / 60.0 for j in jobs if j.key in res
-                 and j.params["behaviour"] == b and j.params["scenario"] == "target"
-                 and res[j.key]["detected_s"] is not None]
+                 and j.params["behaviour"] == b and res[j.key]["detected_s"] is not None]
         data.append(found if found else [np.nan])
-        tried = sum(1 for j in jobs if j.key in res and j.params["behaviour"] == b
-                    and j.params["scenario"] == "target")
+        tried = sum(1 for j in jobs if j.key in res and j.params["behaviour"] == b)
         labels.append(f"{b}\n{len(found)}/{tried} found")
     ax.boxplot(data, showfliers=False)
     for i, d in enumerate(data, start=1):
@@ -216,7 +212,7 @@ def _plot(out_dir: Path, jobs: list[Trial], res: dict, behaviours: tuple[str, ..
     fig, axes = plt.subplots(1, len(behaviours), figsize=(3.2 * len(behaviours), 3.4))
     for ax, b in zip(np.atleast_1d(axes), behaviours, strict=True):
         ex = [res[j.key] for j in jobs if j.key in res and j.params["behaviour"] == b
-              and j.params["scenario"] == "coverage" and j.params["example"]]
+              and j.params["example"]]
         if ex:
             p = np.array(ex[0]["example_path"])
             ax.plot(p[:, 1], p[:, 2], lw=0.4)
@@ -226,7 +222,7 @@ def _plot(out_dir: Path, jobs: list[Trial], res: dict, behaviours: tuple[str, ..
         ax.set_ylim(-10, 10)
         ax.set_aspect("equal")
         ax.set_title(b)
-    fig.suptitle("Example trajectory per behaviour (coverage scenario, trial 0)")
+    fig.suptitle("Example trajectory per behaviour (trial 0, 24 h)")
     fig.tight_layout()
     fig.savefig(out_dir / "trajectories.png", dpi=120)
     plt.close(fig)
