@@ -159,6 +159,8 @@ def run_fidelity_study(out_dir: Path, minutes: float = 10.0, insects: int = 3, s
     summary["cpu_s_per_trial"] = {w: float(np.mean([res[j.key]["cpu_s"] for j in jobs
                                                     if j.key in res and j.params["world"] == w]))
                                   for w in ("physics", "kinematic")}
+    if done.interrupted:
+        summary["interrupted"] = True
     write_json(out_dir / "summary.json", summary)
     _plot(out_dir, jobs, res, behaviours)
     return summary
