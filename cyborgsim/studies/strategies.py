@@ -125,9 +125,8 @@ def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, see
     jobs = [Trial(f"{b}-{k:03d}", {
         "behaviour": b, "seed": seed * 100000 + k, "insect": k % LAB_COHORT_SIZE,
         "hours": hours, "example": k == 0, "arena_m": list(ARENA_M), "start_m": list(start_m),
-        "target_m": list(target_m)}) for b in behaviours for k in range(trials)]
-    # Longest first (navigated runs), so the last ones do not run alone.
-    jobs.sort(key=lambda j: j.params["behaviour"] == "natural")
+        "target_m": list(target_m)}) for k in range(trials) for b in behaviours]
+    # Seed by seed across behaviours, so an interrupted study has every behaviour alike.
     t0 = time.perf_counter()
     done = run_trials(strategy_trial, jobs, out_dir / "trials", config or RunnerConfig(),
                       desc="strategies")
