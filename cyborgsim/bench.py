@@ -134,3 +134,22 @@ def bench_ideal_imu(n: int = 5000) -> dict:
             imu.process(k * 0.01, block, block * 0.0, q)
         out[f"imu_{name}_us_per_sample"] = (time.perf_counter() - t0) / n * 1e6
     return out
+
+
+def bench_kinematic(hours: float = 1.0) -> dict:
+    """Kinematic world throughput on the strategy study's setting (20 m arena, tracking):
+    CPU seconds per simulated insect-hour for a navigated behaviour (Levy) and the natural
+    walk, and the full strategy study's CPU time projected from them (30 seeds x (4
+    strategies + natural) x 24 h; both scenarios come from one run per seed)."""
+    from cyborgsim.studies.strategies import run_episode
+
+    out = {}
+    for behaviour in ("levy", "natural"):
+        t0 = time.process_time()
+        run_episode(behaviour, 1, 0, hours, (4.0, -4.5), stop_on_detection=False)
+        out[f"kinematic_{behaviour}_cpu_s_per_insect_hour"] = (time.process_time() - t0) / hours
+    per_seed = 24.0 * (4 * out["kinematic_levy_cpu_s_per_insect_hour"]
+                       + out["kinematic_natural_cpu_s_per_insect_hour"])
+    out["strategy_study_projected_cpu_s"] = 30 * per_seed
+    out["strategy_study_projected_wall_s_2_cores"] = 30 * per_seed / 2
+    return out

@@ -186,7 +186,8 @@ def _run_bench(args: argparse.Namespace) -> dict:
     with staged_output(out) as staging:
         summary = {**bench.bench_physics(control_steps=steps),
                    **bench.bench_composer(control_steps=steps // 3),
-                   **bench.bench_ideal_imu()}
+                   **bench.bench_ideal_imu(),
+                   **bench.bench_kinematic(0.25 if args.quick else 1.0)}
         estimators = bench_estimators(5000 if args.quick else 20000)
         summary["estimators"] = estimators
         updates = [v for k, v in estimators.items() if "update_us" in v]
