@@ -37,6 +37,12 @@ What is approximated, precisely:
 - Insects do not interact (no contact between them); each advances on its own clock.
 - Detection: a target is detected when the thorax comes within ``detection_radius_m``
   (0.5 m) of it (checked along each straight chord of the path).
+
+Known difference (``study fidelity``, 3 m arena, 10 min): away from walls speed, turn rate,
+coverage and arrival times agree within 15 %; at walls they do not -- physics insects
+steered into a wall stay there far longer (wall share 17 % vs 3 %), because their turns and
+runs are obstructed by the contact, while here the body slides and turns freely. The
+kinematic world therefore over-states the progress of strategies that meet walls often.
 """
 
 from __future__ import annotations
