@@ -46,11 +46,24 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
                  {"seed": 0, "insects": 3, "trials": 3, "workers": None, "scheduler": None}),
     "classifier": ("the shipped human classifier on held-out scenes (other seeds) and on a "
                    "shifted domain, by distance band", {"seed": 0, "scenes": 2000}),
+    "fidelity": ("the same controllers, insects and seeds in the physics and the kinematic "
+                 "world: speed, turn rate, coverage, wall share, arrival time",
+                 {"seed": 0, "insects": 3, "minutes": 10.0, "workers": None,
+                  "scheduler": None}),
+    "strategies": ("SPEC 7: natural walk and the four Phase I strategies in a 20 m x 20 m "
+                   "arena (kinematic world), coverage and search time",
+                   {"seed": 0, "trials": 30, "hours": 24.0, "workers": None,
+                    "scheduler": None}),
+    "imu-explore": ("SPEC 8: IMU-steered Levy exploration on the physics, true vs believed "
+                    "coverage of 600 cells", {"seed": 0, "insects": 3, "trials": 3,
+                                              "minutes": 10.0, "workers": None,
+                                              "scheduler": None}),
 }
 STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "workers", "scheduler",
-                 "frames", "variant", "mode", "oven_c", "scenes")
+                 "frames", "variant", "mode", "oven_c", "scenes", "hours")
 # Studies whose trials run on cyborgsim.studies.runner: --workers, --scheduler, resumable --out.
-RUNNER_STUDIES = ("natural", "wallbox", "oven", "steering")
+RUNNER_STUDIES = ("natural", "wallbox", "oven", "steering", "fidelity", "strategies",
+                  "imu-explore")
 
 
 _DEFAULT_TEXT = {"workers": "one per core", "scheduler": "embedded cluster",
@@ -137,7 +150,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=_number(float, 1.0, 86400.0),
                    help="imu2d/imu3d: longest trial, s")
     p.add_argument("--minutes", type=_number(float, 0.0, 1440.0, exclusive_low=True),
-                   help="natural, wallbox: simulated minutes per insect")
+                   help="natural, wallbox, fidelity, imu-explore: simulated minutes per "
+                        "insect or trial")
     p.add_argument("--workers", type=_number(int, 1, 1024),
                    help=", ".join(RUNNER_STUDIES) + ": worker processes of the embedded Dask "
                         "cluster (default: one per CPU core)")
@@ -146,6 +160,8 @@ def _parser() -> argparse.ArgumentParser:
                         "cluster whose scheduler is at ADDRESS (e.g. tcp://host:8786)")
     p.add_argument("--frames", type=_number(int, BLOB_MIN_FRAMES, 100000),
                    help="blob: noisy frames per distance")
+    p.add_argument("--hours", type=_number(float, 0.0, 240.0, exclusive_low=True),
+                   help="strategies: simulated hours per trial")
     p.add_argument("--scenes", type=_number(int, 10, 1000000),
                    help="classifier: held-out scenes (the shifted domain gets half as many)")
     p.add_argument("--variant", choices=("tracking", "imu", "both"),
@@ -273,6 +289,8 @@ def _run_runner_study(args: argparse.Namespace, out: Path, o: dict[str, object])
 
             summary = run_steering_study(stage.path, o["insects"], o["trials"], o["seed"],
                                          runner)
+        elif args.name in ("fidelity", "strategies", "imu-explore"):
+            summary = _run_exploration_study(args.name, stage.path, o, runner)
         else:
             from cyborgsim.studies.natural import run_wall_check
 
@@ -298,6 +316,26 @@ def _run_train(args: argparse.Namespace) -> dict:
     return summary
 
 
+def _run_exploration_study(name: str, staging: Path, o: dict, runner) -> dict:
+    """Issue 11 studies; a bad parameter is a one-line error (exit 2)."""
+    try:
+        if name == "strategies":
+            from cyborgsim.studies.strategies import run_strategy_study
+
+            return run_strategy_study(staging, o["trials"], o["hours"], o["seed"], runner)
+        if name == "fidelity":
+            from cyborgsim.studies.fidelity import run_fidelity_study
+
+            return run_fidelity_study(staging, o["minutes"], o["insects"], seed=o["seed"],
+                                      config=runner)
+        from cyborgsim.studies.imu_explore import run_imu_explore_study
+
+        return run_imu_explore_study(staging, o["insects"], o["trials"], o["minutes"],
+                                     o["seed"], runner)
+    except ValueError as err:
+        raise ScenarioError(f"study {name}: {err}") from None
+
+
 def _run_bench(args: argparse.Namespace) -> dict:
     from cyborgsim import bench
 
@@ -310,7 +348,8 @@ def _run_bench(args: argparse.Namespace) -> dict:
     with staged_output(out) as staging:
         summary = {**bench.bench_physics(control_steps=steps),
                    **bench.bench_composer(control_steps=steps // 3),
-                   **bench.bench_ideal_imu()}
+                   **bench.bench_ideal_imu(),
+                   **bench.bench_kinematic(0.25 if args.quick else 1.0)}
         estimators = bench_estimators(5000 if args.quick else 20000)
         summary["estimators"] = estimators
         updates = [v for k, v in estimators.items() if "update_us" in v]
