@@ -32,6 +32,13 @@ class Box:
     height_m: float
     yaw_deg: float = 0.0
 
+    def corners(self) -> list[tuple[float, float]]:
+        """The footprint's four corners (x, y), m, counter-clockwise from (+length, +width)."""
+        c, s = math.cos(math.radians(self.yaw_deg)), math.sin(math.radians(self.yaw_deg))
+        hl, hw = self.length_m / 2, self.width_m / 2
+        return [(self.x_m + c * dx - s * dy, self.y_m + s * dx + c * dy)
+                for dx, dy in ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))]
+
 
 @dataclasses.dataclass(frozen=True)
 class Ramp:

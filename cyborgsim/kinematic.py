@@ -55,6 +55,7 @@ import numpy as np
 
 from controllers.api import Controller, ImuSample, Observation, TrackingPose
 from cyborgsim import kinematic_imu_fit as imu_fit
+from cyborgsim.arenas import Box
 from cyborgsim.brain import InsectBrain, SteadyWalk
 from cyborgsim.constants import GRAVITY_MPS2
 from cyborgsim.insect import InsectProfile
@@ -85,24 +86,6 @@ class GoalMotor:
 
 
 @dataclasses.dataclass(frozen=True)
-class KinematicBox:
-    """A box on the floor: centre (m), size (m), yaw (deg), height (m)."""
-
-    x_m: float
-    y_m: float
-    length_m: float
-    width_m: float
-    height_m: float
-    yaw_deg: float = 0.0
-
-    def corners(self) -> list[tuple[float, float]]:
-        c, s = math.cos(math.radians(self.yaw_deg)), math.sin(math.radians(self.yaw_deg))
-        hl, hw = self.length_m / 2, self.width_m / 2
-        return [(self.x_m + c * dx - s * dy, self.y_m + s * dx + c * dy)
-                for dx, dy in ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))]
-
-
-@dataclasses.dataclass(frozen=True)
 class KinematicParams:
     near_wall_step_s: float = 0.2  # sensing step near walls (fidelity study checks it)
     poll_s: float = 0.5  # controller call period when it returned no command
@@ -123,7 +106,7 @@ class KinematicArena:
     Terrain (ramps, heights) is not modelled; ``ground_height_m`` is the hook for it.
     """
 
-    def __init__(self, size_m: tuple[float, float], boxes: Sequence[KinematicBox] = ()):
+    def __init__(self, size_m: tuple[float, float], boxes: Sequence[Box] = ()):
         if not (size_m[0] > 0 and size_m[1] > 0):
             raise ValueError(f"arena size_m must be two positive lengths, got {size_m!r}")
         self.size_m = (float(size_m[0]), float(size_m[1]))
@@ -187,12 +170,12 @@ class KinematicArena:
         return x, y
 
 
-def _edges(b: KinematicBox) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+def _edges(b: Box) -> list[tuple[tuple[float, float], tuple[float, float]]]:
     c = b.corners()
     return [(c[i], c[(i + 1) % 4]) for i in range(4)]
 
 
-def _box_distance(b: KinematicBox, x: float, y: float) -> float:
+def _box_distance(b: Box, x: float, y: float) -> float:
     c, s = math.cos(math.radians(b.yaw_deg)), math.sin(math.radians(b.yaw_deg))
     lx, ly = c * (x - b.x_m) + s * (y - b.y_m), -s * (x - b.x_m) + c * (y - b.y_m)
     qx, qy = abs(lx) - b.length_m / 2, abs(ly) - b.width_m / 2

@@ -13,8 +13,9 @@ import pytest
 
 from controllers.exploration import Explorer, ImuPose
 from controllers.localization import ImprovedVarianceEstimator
+from cyborgsim.arenas import Box
 from cyborgsim.insect import cohort
-from cyborgsim.kinematic import KinematicArena, KinematicBox, KinematicParams, KinematicWorld
+from cyborgsim.kinematic import KinematicArena, KinematicParams, KinematicWorld
 from cyborgsim.natural import State
 from cyborgsim.studies import fidelity, strategies
 from cyborgsim.studies.coverage import coverage_pct, first_visits, swept
@@ -36,7 +37,7 @@ def test_same_seed_same_path_other_seed_other_path():
 
 
 def test_natural_walk_captures_walls_and_stays_inside():
-    arena = KinematicArena((1.0, 1.0), [KinematicBox(0.2, 0.2, 0.1, 0.1, 0.05)])
+    arena = KinematicArena((1.0, 1.0), [Box(0.2, 0.2, 0.1, 0.1, 0.05)])
     world = KinematicWorld(arena)
     ins = world.add_insect(PROFILE, 0.0, -0.3, -math.pi / 2, seed=5)
     states = set()
