@@ -3,84 +3,182 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
+import tempfile
+import textwrap
+from collections.abc import Callable
 from pathlib import Path
+from typing import NoReturn
 
+from cyborgsim import interrupts
+from cyborgsim.constants import SCENARIO_DIR
 from cyborgsim.outputs import default_out_dir, resumable_output, staged_output, write_json
 from cyborgsim.schema import ScenarioError
 
-STUDIES = ("gait", "response", "natural", "wallbox", "blob", "imu2d", "imu3d", "oven",
-           "steering", "fidelity", "strategies", "imu-explore")
+SEED_MAX = 2**31 - 1  # as a scenario's seed and cohort_seed
+BLOB_MIN_FRAMES = 5  # one frame per bearing (studies.blob.BEARINGS_DEG): the study's floor
+
+# Each study: its description for --help and the options it takes, with their defaults.
+# An option given to a study that does not take it is refused.
+STUDIES: dict[str, tuple[str, dict[str, object]]] = {
+    "gait": ("walks at 3-9 steps/s: speed, body-vibration variance and its frequency "
+             "(deterministic: no seed)", {}),
+    "response": ("stimulated linear/angular and natural speeds of the cohort against SPEC "
+                 "section 6", {"seed": 0, "insects": 4, "trials": 20}),
+    "natural": ("natural-walk state machine parameters recovered from simulated walks",
+                {"seed": 0, "minutes": 30.0, "insects": 4, "jobs": None}),
+    "wallbox": ("natural walks in a 1 m x 1 m walled box: real-time factor, time along walls",
+                {"seed": 0, "minutes": 10.0, "insects": 5, "jobs": None}),
+    "blob": ("blob-detection accuracy and thermal information vs distance",
+             {"seed": 0, "frames": 200}),
+    "imu2d": ("IMU-only localization error on a flat 8 m x 12 m arena",
+              {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0}),
+    "imu3d": ("IMU-only localization error with a 7.9 deg slope",
+              {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0}),
+    "oven": ("SPEC 3 oven protocol: thermal navigation variant A (tracking) / B (IMU); --trials "
+             "per insect (default 10 tracking, 3 imu)",
+             {"seed": 0, "insects": 3, "trials": None, "variant": "tracking",
+              "mode": "predictive", "oven_c": 36.0, "workers": None, "scheduler": None}),
+    "steering": ("plain vs predictive-feedback steering to waypoints (--trials: seeds)",
+                 {"seed": 0, "insects": 3, "trials": 3, "workers": None, "scheduler": None}),
+    "fidelity": ("physics vs kinematic walker, Mann-Whitney per metric",
+                 {"seed": 0, "minutes": 10.0, "insects": 3, "workers": None, "scheduler": None}),
+    "strategies": ("SPEC 7 exploration strategies: coverage and search time",
+                   {"seed": 0, "trials": 30, "hours": 24.0, "workers": None,
+                    "scheduler": None}),
+    "imu-explore": ("SPEC 8 IMU-steered Levy exploration on the physics: coverage vs time",
+                    {"seed": 0, "insects": 3, "trials": 3, "minutes": 10.0, "workers": None,
+                     "scheduler": None}),
+}
+STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "jobs", "frames", "variant",
+                 "mode", "oven_c", "hours", "workers", "scheduler")
+RESUMABLE_STUDIES = ("fidelity", "strategies", "imu-explore")  # on the runner, resumable
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors in one line (exit 2), naming the command and pointing to --help."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _number(kind: type, low: float, high: float, exclusive_low: bool = False
+            ) -> Callable[[str], int | float]:
+    """An argparse type: ``kind`` (int or float) in [low, high] (low excluded if asked)."""
+    noun = "an integer" if kind is int else "a number"
+    allowed = f"{noun} {'>' if exclusive_low else '>='} {low:g} and <= {high:g}"
+
+    def parse(text: str) -> int | float:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {noun}; allowed: {allowed}"
+                                             ) from None
+        if not (value > low if exclusive_low else value >= low) or not value <= high:
+            raise argparse.ArgumentTypeError(f"{text!r} is out of range; allowed: {allowed}")
+        return value
+    parse.__name__ = noun
+    return parse
+
+
+def _scenario_names() -> list[str]:
+    return sorted(p.stem.replace("_", "-") for p in SCENARIO_DIR.glob("*.toml"))
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m cyborgsim",
-                                     description="Cyborg-insect simulator (MuJoCo).")
+    parser = _Parser(prog="python -m cyborgsim", description="Cyborg-insect simulator (MuJoCo).",
+                     epilog="Exit codes: 0 done, 2 bad input (one line on stderr), 130 stopped "
+                            "by Ctrl-C (SIGINT), 143 stopped by SIGTERM; a stopped run keeps "
+                            "what it recorded.")
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("scenario", help="run a scenario (a name in scenarios/ or a .toml path)")
-    p.add_argument("name")
+    p = sub.add_parser(
+        "scenario", help="run a scenario (a name in scenarios/ or a .toml path)",
+        description="Run a scenario file. Scenarios: " + ", ".join(_scenario_names()) + ".",
+        epilog="Two seeds: the scenario's `seed` (or --seed) draws the random streams of a run "
+               "(IMU and camera noise, the insects' behaviour and responses); each insect's "
+               "`cohort_seed` (with `profile`) chooses which animal it is (body, speeds, "
+               "latency), so the same animal can be rerun with new noise.")
+    p.add_argument("name", help="scenario name (" + ", ".join(_scenario_names()) +
+                   ") or a path to a .toml file")
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
-    p = sub.add_parser("study", help="run a study protocol and write summary.json and plots")
-    p.add_argument("name", choices=STUDIES)
+    p.add_argument("--seed", type=_number(int, 0, SEED_MAX),
+                   help="override the scenario's `seed` (sensor noise and behaviour streams; "
+                        "the animals come from each insect's `cohort_seed`)")
+    lines = [textwrap.fill(f"{name:9s} {text}; options: " + (", ".join(
+        f"--{k} {'one per core' if v is None else v}" for k, v in opts.items()) or "none"),
+        width=96, initial_indent="  ", subsequent_indent=" " * 12)
+        for name, (text, opts) in STUDIES.items()]
+    p = sub.add_parser(
+        "study", help="run a study protocol and write summary.json and plots",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Run a study protocol; writes summary.json and PNG plots.",
+        epilog="studies (and the options each takes, with defaults; other options are "
+               "refused):\n" + "\n".join(lines) +
+               "\n\n" + textwrap.fill("--seed chooses the cohort (which animals: seed k's "
+                                      "insect i is the same animal everywhere) and the random "
+                                      "streams of the run.", width=96))
+    p.add_argument("name", choices=tuple(STUDIES), metavar="NAME",
+                   help="one of " + ", ".join(STUDIES))
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
-    p.add_argument("--seed", type=_non_negative_int, default=0, help="cohort and noise seed")
-    p.add_argument("--insects", type=_positive_int,
-                   help="response (default 4), natural (default 4), imu2d/imu3d (default 3), "
-                        "wallbox (default 5): insects")
-    p.add_argument("--trials", type=_positive_int,
-                   help="response: trials per stimulus kind and insect (default 20); "
-                        "imu2d/imu3d: trials per insect (default 3); oven: trials per "
-                        "insect (default 10 tracking, 3 imu); steering: seeds (default 3)")
-    p.add_argument("--duration", type=_positive_float, default=300.0,
+    p.add_argument("--seed", type=_number(int, 0, SEED_MAX),
+                   help="cohort and random-stream seed (default 0)")
+    p.add_argument("--insects", type=_number(int, 1, 1000), help="insects (cohort size)")
+    p.add_argument("--trials", type=_number(int, 1, 10000),
+                   help="response: trials per stimulus kind and insect; imu2d/imu3d: trials "
+                        "per insect")
+    p.add_argument("--duration", type=_number(float, 1.0, 86400.0),
                    help="imu2d/imu3d: longest trial, s")
-    p.add_argument("--minutes", type=_positive_float,
-                   help="natural (default 30), wallbox (default 10): simulated minutes per "
-                        "insect")
-    p.add_argument("--jobs", type=_positive_int,
+    p.add_argument("--minutes", type=_number(float, 0.0, 1440.0, exclusive_low=True),
+                   help="natural, wallbox: simulated minutes per insect")
+    p.add_argument("--jobs", type=_number(int, 1, 1024),
                    help="natural, wallbox: worker processes (default: one per insect, at most "
                         "one per CPU core)")
-    p.add_argument("--frames", type=_positive_int, default=200,
+    p.add_argument("--frames", type=_number(int, BLOB_MIN_FRAMES, 100000),
                    help="blob: noisy frames per distance")
-    p.add_argument("--variant", choices=("tracking", "imu", "both"), default="tracking",
+    p.add_argument("--variant", choices=("tracking", "imu", "both"),
                    help="oven: navigation variant (both: same insects and seeds, side by side)")
-    p.add_argument("--mode", choices=("plain", "predictive"), default="predictive",
-                   help="oven: steering rule")
-    p.add_argument("--oven-c", type=_positive_float, default=36.0,
+    p.add_argument("--mode", choices=("plain", "predictive"), help="oven: steering rule")
+    p.add_argument("--oven-c", type=_number(float, 0.0, 1000.0, exclusive_low=True),
                    help="oven: oven surface temperature, C")
-    p.add_argument("--hours", type=_positive_float, default=24.0,
+    p.add_argument("--hours", type=_number(float, 0.0, 1000.0, exclusive_low=True),
                    help="strategies: simulated hours per trial")
-    p.add_argument("--workers", type=_positive_int,
-                   help="oven, steering, fidelity, strategies, imu-explore: Dask worker processes "
-                        "(default: one per core)")
-    p.add_argument("--scheduler", help="oven, steering, fidelity, strategies, imu-explore: "
-                                       "address of an existing Dask scheduler "
-                                       "(default: a local cluster)")
+    p.add_argument("--workers", type=_number(int, 1, 1024),
+                   help="studies on the runner: Dask worker processes (default: one per core)")
+    p.add_argument("--scheduler", help="studies on the runner: address of an existing Dask "
+                                       "scheduler (default: a local cluster)")
     p = sub.add_parser("bench", help="speed benchmarks; writes summary.json")
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
     p.add_argument("--quick", action="store_true", help="shorter runs (less precise)")
     return parser
 
 
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+def _check_out(out: Path) -> None:
+    """Refuse an --out that is a file, or lies where nothing can be written."""
+    if out.exists() and not out.is_dir():
+        raise ScenarioError(f"--out {out}: exists and is not a folder")
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    try:  # os.access is no proof (root, read-only mounts, /proc): try writing there
+        if not parent.is_dir():
+            raise NotADirectoryError
+        tempfile.TemporaryFile(dir=parent).close()
+    except OSError:
+        raise ScenarioError(f"--out {out}: cannot create it ({parent} is not a writable "
+                            f"folder)") from None
 
 
-def _non_negative_int(text: str) -> int:
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
-    return value
+def _study_options(args: argparse.Namespace) -> dict[str, object]:
+    """The study's options: its defaults, overridden by those given; others are refused."""
+    _, defaults = STUDIES[args.name]
+    given = {k: getattr(args, k) for k in STUDY_OPTIONS if getattr(args, k) is not None}
+    refused = sorted(set(given) - set(defaults))
+    if refused:
+        takes = ", ".join(f"--{k}" for k in defaults) or "no options besides --out"
+        raise ScenarioError(f"study {args.name} does not take --{refused[0]}; it takes: {takes}")
+    return {**defaults, **given}
 
 
 def _run_scenario(args: argparse.Namespace) -> dict:
@@ -88,17 +186,22 @@ def _run_scenario(args: argparse.Namespace) -> dict:
     from cyborgsim.runs import run_scenario
 
     scenario = scenario_mod.load(args.name)
+    if args.seed is not None:
+        scenario = dataclasses.replace(scenario, data={**scenario.data, "seed": args.seed})
     out = args.out or default_out_dir(f"scenario-{scenario.name}")
+    _check_out(out)
     summary = run_scenario(scenario, out)
     print(f"wrote {out}")
     return summary
 
 
 def _run_study(args: argparse.Namespace) -> dict:
+    o = _study_options(args)
     out = args.out or default_out_dir(f"study-{args.name}")
-    if args.name in ("fidelity", "strategies", "imu-explore"):
+    _check_out(out)
+    if args.name in RESUMABLE_STUDIES:
         with resumable_output(out, f"study {args.name}") as stage:
-            summary = _run_exploration_study(args, stage.path)
+            summary = _run_exploration_study(args.name, o, stage.path)
             stage.finished = not summary.get("interrupted", False)
         print(f"wrote {out if stage.finished else stage.path}")
         return summary
@@ -110,74 +213,73 @@ def _run_study(args: argparse.Namespace) -> dict:
         elif args.name == "response":
             from cyborgsim.studies.response import run_response_study
 
-            summary = run_response_study(staging, args.insects or 4, args.trials or 20,
-                                         args.seed)
+            summary = run_response_study(staging, o["insects"], o["trials"], o["seed"])
         elif args.name == "natural":
             from cyborgsim.studies.natural import run_natural_study
 
-            summary = run_natural_study(staging, minutes=args.minutes or 30.0, seed=args.seed,
-                                        insects=args.insects or 4, jobs=args.jobs)
+            summary = run_natural_study(staging, minutes=o["minutes"], seed=o["seed"],
+                                        insects=o["insects"], jobs=o["jobs"])
         elif args.name == "wallbox":
             from cyborgsim.studies.natural import run_wall_check
 
-            summary = run_wall_check(args.minutes or 10.0, args.seed, args.insects or 5,
-                                     args.jobs)
-            write_json(staging / "summary.json", summary)
+            summary = run_wall_check(o["minutes"], o["seed"], o["insects"], o["jobs"])
+            with interrupts.signals_deferred():
+                write_json(staging / "summary.json", summary)
         elif args.name in ("imu2d", "imu3d"):
             from cyborgsim.studies import imu
 
             run = imu.run_imu2d_study if args.name == "imu2d" else imu.run_imu3d_study
-            summary = run(staging, args.insects or 3, args.trials or 3, args.seed,
-                          args.duration)
+            summary = run(staging, o["insects"], o["trials"], o["seed"], o["duration"])
         elif args.name in ("oven", "steering"):
             from cyborgsim.studies.runner import RunnerConfig
 
-            runner = RunnerConfig(workers=args.workers, scheduler=args.scheduler)
+            runner = RunnerConfig(workers=o["workers"], scheduler=o["scheduler"])
             if args.name == "oven":
                 from cyborgsim.studies.oven import run_oven_study
 
-                summary = run_oven_study(staging, args.variant, args.insects or 3, args.trials,
-                                         args.seed, args.oven_c, args.mode, runner)
+                summary = run_oven_study(staging, o["variant"], o["insects"], o["trials"],
+                                         o["seed"], o["oven_c"], o["mode"], runner)
             else:
                 from cyborgsim.studies.steering import run_steering_study
 
-                summary = run_steering_study(staging, args.insects or 3, args.trials or 3,
-                                             args.seed, runner)
+                summary = run_steering_study(staging, o["insects"], o["trials"], o["seed"],
+                                             runner)
         else:
             from cyborgsim.studies.blob import run_blob_study
 
-            summary = run_blob_study(staging, frames_per_distance=args.frames, seed=args.seed)
+            summary = run_blob_study(staging, frames_per_distance=o["frames"], seed=o["seed"])
     print(f"wrote {out}")
     return summary
 
 
-def _run_exploration_study(args: argparse.Namespace, staging: Path) -> dict:
+def _run_exploration_study(name: str, o: dict, staging: Path) -> dict:
     """Issue 11 studies, on the Dask study runner; bad parameters exit 2."""
     from cyborgsim.studies.runner import RunnerConfig
 
-    config = RunnerConfig(workers=args.workers, scheduler=args.scheduler)
+    config = RunnerConfig(workers=o["workers"], scheduler=o["scheduler"])
     try:
-        if args.name == "strategies":
+        if name == "strategies":
             from cyborgsim.studies.strategies import run_strategy_study
 
-            return run_strategy_study(staging, args.trials or 30, args.hours, args.seed, config)
-        if args.name == "fidelity":
+            return run_strategy_study(staging, o["trials"], o["hours"], o["seed"], config)
+        if name == "fidelity":
             from cyborgsim.studies.fidelity import run_fidelity_study
 
-            return run_fidelity_study(staging, args.minutes or 10.0, args.insects or 3,
-                                      seed=args.seed, config=config)
+            return run_fidelity_study(staging, o["minutes"], o["insects"], seed=o["seed"],
+                                      config=config)
         from cyborgsim.studies.imu_explore import run_imu_explore_study
 
-        return run_imu_explore_study(staging, args.insects or 3, args.trials or 3,
-                                     args.minutes or 10.0, args.seed, config)
+        return run_imu_explore_study(staging, o["insects"], o["trials"], o["minutes"],
+                                     o["seed"], config)
     except ValueError as err:
-        raise ScenarioError(f"study {args.name}: {err}") from None
+        raise ScenarioError(f"study {name}: {err}") from None
 
 
 def _run_bench(args: argparse.Namespace) -> dict:
     from cyborgsim import bench
 
     out = args.out or default_out_dir("bench")
+    _check_out(out)
     steps = 1000 if args.quick else 3000
     from cyborgsim.imu import bench_estimators
     from cyborgsim.thermal.bench import bench_thermal
@@ -198,19 +300,27 @@ def _run_bench(args: argparse.Namespace) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    """Run one command; return the exit code (0, 2 bad input, 130 SIGINT, 143 SIGTERM)."""
+    interrupts.install()
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as done:  # --help, or a usage error already printed in one line
+        return int(done.code or 0)
     handlers = {"scenario": _run_scenario, "study": _run_study, "bench": _run_bench}
     try:
         summary = handlers[args.command](args)
-    except ScenarioError as err:
+    except (ScenarioError, FileExistsError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    except FileExistsError as err:
-        print(f"error: {err}", file=sys.stderr)
+    except OSError as err:  # a file that cannot be read or written: one line, not a traceback
+        print(f"error: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
-        return 130
+        return interrupts.exit_code()
     print(json.dumps({k: v for k, v in summary.items() if not isinstance(v, list | dict)},
                      indent=2, default=str))
-    return 130 if summary.get("interrupted") else 0
+    if summary.get("interrupted") or interrupts.received():
+        print("interrupted: the output keeps what was recorded", file=sys.stderr)
+        return interrupts.exit_code()
+    return 0

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from cyborgsim.constants import REPO_ROOT
+from cyborgsim.interrupts import signals_deferred
 
 
 def default_out_dir(kind: str) -> Path:
@@ -134,9 +135,10 @@ def staged_output(out_dir: Path) -> Iterator[Path]:
         except BaseException:
             shutil.rmtree(staging, ignore_errors=True)
             raise
-        if out_dir.exists():
-            out_dir.rmdir()
-        staging.rename(out_dir)
+        with signals_deferred():  # a signal now would lose a finished output
+            if out_dir.exists():
+                out_dir.rmdir()
+            staging.rename(out_dir)
 
 
 PARTIAL_MARKER = ".cyborgsim-partial"
@@ -188,10 +190,11 @@ def resumable_output(out_dir: Path, kind: str) -> Iterator[ResumableStage]:
         if not stage.finished:
             _keep_or_remove(staging, created)
             return
-        marker.unlink()
-        if out_dir.exists():
-            out_dir.rmdir()
-        staging.rename(out_dir)
+        with signals_deferred():  # a signal now would lose a finished output
+            marker.unlink()
+            if out_dir.exists():
+                out_dir.rmdir()
+            staging.rename(out_dir)
 
 
 def _keep_or_remove(staging: Path, created: bool) -> None:
