@@ -37,6 +37,8 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
               {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0}),
     "imu3d": ("IMU-only localization error with a 7.9 deg slope",
               {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0}),
+    "classifier": ("on-board human classifier on held-out and shifted-domain scenes",
+                   {"seed": 0, "frames": 2000}),
     "oven": ("SPEC 3 oven protocol: thermal navigation variant A (tracking) / B (IMU); --trials "
              "per insect (default 10 tracking, 3 imu)",
              {"seed": 0, "insects": 3, "trials": None, "variant": "tracking",
@@ -136,7 +138,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="natural, wallbox: worker processes (default: one per insect, at most "
                         "one per CPU core)")
     p.add_argument("--frames", type=_number(int, BLOB_MIN_FRAMES, 100000),
-                   help="blob: noisy frames per distance")
+                   help="blob: noisy frames per distance; classifier: held-out scenes (the "
+                        "shifted domain gets half as many)")
     p.add_argument("--variant", choices=("tracking", "imu", "both"),
                    help="oven: navigation variant (both: same insects and seeds, side by side)")
     p.add_argument("--mode", choices=("plain", "predictive"), help="oven: steering rule")
@@ -148,6 +151,15 @@ def _parser() -> argparse.ArgumentParser:
                    help="studies on the runner: Dask worker processes (default: one per core)")
     p.add_argument("--scheduler", help="studies on the runner: address of an existing Dask "
                                        "scheduler (default: a local cluster)")
+    p = sub.add_parser("train", help="train an on-board model (classifier: the human check)")
+    p.add_argument("name", choices=("classifier",))
+    p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
+    p.add_argument("--seed", type=_number(int, 0, SEED_MAX), default=1,
+                   help="training data seed")
+    p.add_argument("--scenes", type=_number(int, 1, 1000000), default=4000,
+                   help="training scenes (2 frames each)")
+    p.add_argument("--install", action="store_true",
+                   help="also copy the model and manifest into controllers/data (shipped)")
     p = sub.add_parser("bench", help="speed benchmarks; writes summary.json")
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
     p.add_argument("--quick", action="store_true", help="shorter runs (less precise)")
@@ -244,10 +256,26 @@ def _run_study(args: argparse.Namespace) -> dict:
 
                 summary = run_steering_study(staging, o["insects"], o["trials"], o["seed"],
                                              runner)
+        elif args.name == "classifier":
+            from cyborgsim.studies.classifier import run_classifier_study
+
+            summary = run_classifier_study(staging, seed=o["seed"], n_scenes=o["frames"])
         else:
             from cyborgsim.studies.blob import run_blob_study
 
             summary = run_blob_study(staging, frames_per_distance=o["frames"], seed=o["seed"])
+    print(f"wrote {out}")
+    return summary
+
+
+def _run_train(args: argparse.Namespace) -> dict:
+    from cyborgsim.training import train_classifier
+
+    out = args.out or default_out_dir("train-classifier")
+    _check_out(out)
+    with staged_output(out) as staging:
+        summary = train_classifier(staging, data_seed=args.seed, n_scenes=args.scenes,
+                                   install=args.install)
     print(f"wrote {out}")
     return summary
 
@@ -294,6 +322,9 @@ def _run_bench(args: argparse.Namespace) -> dict:
         summary["estimator_max_update_us"] = max(v["update_us"] for v in updates)
         summary["estimator_max_state_bytes"] = max(v["state_bytes"] for v in updates)
         summary.update(bench_thermal(repeats=10 if args.quick else 50))
+        from cyborgsim.studies.classifier import bench_classifier
+
+        summary.update(bench_classifier(repeats=5 if args.quick else 20))
         write_json(staging / "summary.json", summary)
     print(f"wrote {out}")
     return summary
@@ -306,7 +337,8 @@ def main(argv: list[str] | None = None) -> int:
         args = _parser().parse_args(argv)
     except SystemExit as done:  # --help, or a usage error already printed in one line
         return int(done.code or 0)
-    handlers = {"scenario": _run_scenario, "study": _run_study, "bench": _run_bench}
+    handlers = {"scenario": _run_scenario, "study": _run_study, "train": _run_train,
+                "bench": _run_bench}
     try:
         summary = handlers[args.command](args)
     except (ScenarioError, FileExistsError) as err:
