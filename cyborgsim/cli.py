@@ -108,6 +108,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_number(int, 0, SEED_MAX),
                    help="override the scenario's `seed` (sensor noise and behaviour streams; "
                         "the animals come from each insect's `cohort_seed`)")
+    p.add_argument("--video", action="store_true",
+                   help="search scenarios: an overhead MP4 with the thermal frame and phase "
+                        "inset; others: the thermal frames' MP4")
     lines = [textwrap.fill(f"{name:9s} {text}; options: " + (", ".join(
         f"--{k} {'one per core' if v is None else v}" for k, v in opts.items()) or "none"),
         width=96, initial_indent="  ", subsequent_indent=" " * 12)
@@ -202,6 +205,15 @@ def _run_scenario(args: argparse.Namespace) -> dict:
         scenario = dataclasses.replace(scenario, data={**scenario.data, "seed": args.seed})
     out = args.out or default_out_dir(f"scenario-{scenario.name}")
     _check_out(out)
+    from cyborgsim.search import is_search, run_search
+
+    if is_search(scenario):
+        summary = run_search(scenario, out, video=args.video)
+        print(f"wrote {out}")
+        return summary
+    if args.video:
+        scenario = dataclasses.replace(scenario, data={
+            **scenario.data, "outputs": {**scenario.data["outputs"], "video": True}})
     summary = run_scenario(scenario, out)
     print(f"wrote {out}")
     return summary

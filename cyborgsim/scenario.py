@@ -27,7 +27,12 @@ from cyborgsim.insect import InsectProfile, cohort, load_profiles
 from cyborgsim.placement import check_placements, check_thermal_clearance
 from cyborgsim.schema import Field, ScenarioError, Section, checked, validate
 from cyborgsim.thermal.camera import ThermalCameraConfig, validate_camera_table
-from cyborgsim.thermal.objects import THERMAL_OBJECT_KINDS, add_thermal_object, validate_placement
+from cyborgsim.thermal.objects import (
+    THERMAL_OBJECT_KINDS,
+    add_thermal_object,
+    box_overlap_m,
+    validate_placement,
+)
 from cyborgsim.thermal.scene import ThermalScene
 from cyborgsim.world import InsectPlacement
 
@@ -87,7 +92,7 @@ SCHEMA = Section({
         "cpg": CPG_SECTION,
         "controller": Section({
             "kind": Field(str, "none", choices=("none", "waypoints", "oven_tracking",
-                                                "oven_imu")),
+                                                "oven_imu", "search")),
             "mode": Field(str, "plain", choices=("plain", "predictive")),  # steering rule
             "waypoints_m": Field("points", [[0.0, 0.0]], -50.0, 50.0),
             "arrival_radius_m": Field(float, 0.10, 0.0, 5.0, exclusive_minimum=True),
@@ -102,6 +107,8 @@ SCHEMA = Section({
             # oven_imu: estimator gain; 0: the profile's "improved/floor" gain, calibrated by
             # a 5 s free run when the profile has none
             "imu_gain": Field(float, 0.0, 0.0, 1e6),
+            # search (controllers.explorer): the SPEC section 4 switching rules to use
+            "environment": Field(str, "indoor", choices=("indoor", "outdoor")),
         }),
     }, many=True),
     "thermal": Section({
@@ -175,6 +182,11 @@ class Scenario:
                 arena.mjcf_model, o["kind"], o["name"], (o["x_m"], o["y_m"], o["z_m"]),
                 math.radians(o["yaw_deg"]), **o["params"]))
             checked(where, key, lambda obj=obj: validate_placement(obj, bounds, solids))
+            for j, other in enumerate(objects):
+                if obj.solid and other.solid and box_overlap_m(obj.bounds, other.bounds) > 1e-3:
+                    raise ScenarioError(f"{where}: key '{key}': thermal object {obj.name!r} "
+                                        f"overlaps objects[{j}] {other.name!r}; allowed: "
+                                        f"solid objects apart (they may touch)")
             checked(where, key, lambda obj=obj: scene.add(obj))
             objects.append(obj)
         check_thermal_clearance(self.path, self.data, objects)
@@ -248,7 +260,7 @@ def load(name_or_path: str, schema: Section = SCHEMA) -> Scenario:
         if kind in ("waypoints", "oven_tracking") and not insect["tracking"]:
             raise ScenarioError(f"{path}: key 'insects[{i}].tracking': the {kind} "
                                 f"controller needs external tracking; allowed: true")
-        if kind.startswith("oven_") and not insect["camera"]:
+        if (kind.startswith("oven_") or kind == "search") and not insect["camera"]:
             raise ScenarioError(f"{path}: key 'insects[{i}].camera': the {kind} "
                                 f"controller needs the thermal camera; allowed: true")
         if insect["profile_file"] and not Path(insect["profile_file"]).is_file():

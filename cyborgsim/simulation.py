@@ -14,6 +14,7 @@ import dataclasses
 import numpy as np
 
 from controllers.api import Controller, ImuSample, Observation, TrackingPose
+from controllers.localization import K_SEED
 from controllers.thermal_nav import ImuNavigator, ThermalNavParams, TrackingNavigator
 from controllers.waypoints import WaypointFollower, WaypointParams
 from cyborgsim.brain import Behaviour, InsectBrain, SteadyWalk
@@ -38,11 +39,18 @@ def make_behaviour(kind: str, profile: InsectProfile, rng: np.random.Generator) 
     return NaturalWalk(profile, rng)
 
 
-def make_controller(insect: dict, profile: InsectProfile, seed: int = 0) -> Controller | None:
+def make_controller(insect: dict, profile: InsectProfile, seed: int = 0,
+                    arena_size_m: tuple[float, float] = (1.0, 1.0)) -> Controller | None:
     """The backpack program named by an insect's ``[insects.controller]`` table."""
     cfg = insect["controller"]
     if cfg["kind"] == "none":
         return None
+    if cfg["kind"] == "search":
+        from cyborgsim.search import make_search
+
+        # With tracking the IMU estimate is not used: skip the calibration run.
+        gain = K_SEED if insect["tracking"] else _imu_gain(cfg, profile, seed)
+        return make_search(insect, profile, seed, arena_size_m, gain)
     params = WaypointParams(cfg["arrival_radius_m"], cfg["heading_tolerance_deg"],
                             cfg["amplitude_v"], cfg["pulse_frequency_hz"], cfg["duration_s"],
                             cfg["mode"])
@@ -53,12 +61,17 @@ def make_controller(insect: dict, profile: InsectProfile, seed: int = 0) -> Cont
                            stop_at_phase3=cfg["stop_at_phase3"])
     if cfg["kind"] == "oven_tracking":
         return TrackingNavigator(nav)
+    return ImuNavigator(_imu_gain(cfg, profile, seed), (insect["x_m"], insect["y_m"]), nav)
+
+
+def _imu_gain(cfg: dict, profile: InsectProfile, seed: int) -> float:
+    """The controller's IMU gain: given, the profile's calibrated one, or a 5 s calibration."""
     gain = cfg["imu_gain"] or profile.imu_gains.get(IMU_GAIN_KEY)
     if gain is None:
         from cyborgsim.studies.oven import calibrate_imu_gain
 
         gain = calibrate_imu_gain(profile, seed)
-    return ImuNavigator(gain, (insect["x_m"], insect["y_m"]), nav)
+    return gain
 
 
 @dataclasses.dataclass
@@ -109,7 +122,7 @@ class Simulation:
                 brain = InsectBrain(profile, make_behaviour(cfg["behaviour"], profile, rng),
                                     rng)
             controller = controllers[i] if controllers is not None else \
-                make_controller(cfg, profile, scenario.seed)
+                make_controller(cfg, profile, scenario.seed, scenario.data["arena"]["size_m"])
             camera = None
             if cfg["camera"]:
                 camera = ThermalCamera(self.thermal_scene, f"{cfg['name']}/thermal_camera",
