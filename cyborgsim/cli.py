@@ -50,13 +50,16 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
     "strategies": ("SPEC 7 exploration strategies: coverage and search time",
                    {"seed": 0, "trials": 30, "hours": 24.0, "workers": None,
                     "scheduler": None}),
+    "search": ("SPEC 9 human search, one trial per seed: success, time to find, false alarms, "
+               "victim error, warm-air patches", {"seed": 0, "trials": 20, "scenario": "indoor",
+                                                  "workers": None, "scheduler": None}),
     "imu-explore": ("SPEC 8 IMU-steered Levy exploration on the physics: coverage vs time",
                     {"seed": 0, "insects": 3, "trials": 3, "minutes": 10.0, "workers": None,
                      "scheduler": None}),
 }
 STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "jobs", "frames", "variant",
-                 "mode", "oven_c", "hours", "workers", "scheduler")
-RESUMABLE_STUDIES = ("fidelity", "strategies", "imu-explore")  # on the runner, resumable
+                 "mode", "oven_c", "hours", "workers", "scheduler", "scenario")
+RESUMABLE_STUDIES = ("fidelity", "strategies", "imu-explore", "search")  # on the runner, resumable
 
 
 class _Parser(argparse.ArgumentParser):
@@ -150,6 +153,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="oven: oven surface temperature, C")
     p.add_argument("--hours", type=_number(float, 0.0, 1000.0, exclusive_low=True),
                    help="strategies: simulated hours per trial")
+    p.add_argument("--scenario", help="search: the search scenario (indoor, outdoor or a .toml)")
     p.add_argument("--workers", type=_number(int, 1, 1024),
                    help="studies on the runner: Dask worker processes (default: one per core)")
     p.add_argument("--scheduler", help="studies on the runner: address of an existing Dask "
@@ -302,6 +306,10 @@ def _run_exploration_study(name: str, o: dict, staging: Path) -> dict:
             from cyborgsim.studies.strategies import run_strategy_study
 
             return run_strategy_study(staging, o["trials"], o["hours"], o["seed"], config)
+        if name == "search":
+            from cyborgsim.studies.search import run_search_study
+
+            return run_search_study(staging, o["scenario"], o["trials"], o["seed"], config)
         if name == "fidelity":
             from cyborgsim.studies.fidelity import run_fidelity_study
 
