@@ -222,12 +222,7 @@ def test_short_physics_search_run_confirms_a_person_in_front(tmp_path: Path, cap
     import controllers.classifier as classifier
 
     monkeypatch.setattr(classifier, "OnBoardHumanCheck", lambda: _ReadyFake(True))
-    text = (INDOOR.replace("duration_s = 900.0", "duration_s = 25.0")
-            .replace("x_m = -2.1", "x_m = 0.0").replace("y_m = -3.0", "y_m = 0.0")
-            .replace("yaw_deg = -135.0", "yaw_deg = 90.0")
-            .replace("x_m = 1.9", "x_m = 0.0").replace("y_m = 2.8", "y_m = 0.9")
-            .replace("yaw_deg = -125.0", "yaw_deg = -90.0"))
-    rc, err, out = _run_cli(tmp_path, text, capsys)
+    rc, err, out = _run_cli(tmp_path, _near_person(25.0), capsys)
     assert rc == 0, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["found"] and summary["time_to_find_s"] < 25.0
@@ -240,3 +235,44 @@ def test_short_physics_search_run_confirms_a_person_in_front(tmp_path: Path, cap
 
 class _ReadyFake(FakeClassifier):
     error = None
+
+
+def _near_person(duration_s: float) -> str:
+    return (INDOOR.replace("duration_s = 900.0", f"duration_s = {duration_s}")
+            .replace("x_m = -2.1", "x_m = 0.0").replace("y_m = -3.0", "y_m = 0.0")
+            .replace("yaw_deg = -135.0", "yaw_deg = 90.0")
+            .replace("x_m = 1.9", "x_m = 0.0").replace("y_m = 2.8", "y_m = 0.9")
+            .replace("yaw_deg = -125.0", "yaw_deg = -90.0"))
+
+
+def test_video_without_opengl_and_ctrl_c_keeps_a_valid_summary(tmp_path: Path, capsys,
+                                                               monkeypatch) -> None:
+    """No OpenGL context: the overhead video is drawn with OpenCV. Ctrl-C after 3 s of
+    simulated time: summary.json says interrupted, the CLI exits 130."""
+    import mujoco
+
+    import controllers.classifier as classifier
+    from cyborgsim.simulation import Simulation
+
+    def no_gl(*args, **kwargs):
+        raise RuntimeError("no OpenGL context")
+
+    monkeypatch.setattr(mujoco, "Renderer", no_gl)
+    monkeypatch.setattr(classifier, "OnBoardHumanCheck", lambda: _ReadyFake(False))
+    step = Simulation.step
+
+    def interrupting(self):
+        if self.time_s > 3.0:
+            raise KeyboardInterrupt
+        return step(self)
+
+    monkeypatch.setattr(Simulation, "step", interrupting)
+    path = tmp_path / "s.toml"
+    path.write_text(_near_person(20.0))
+    out = tmp_path / "out"
+    assert cli.main(["scenario", str(path), "--out", str(out), "--video"]) == 130
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] and 2.9 < summary["simulated_s"] <= 3.1
+    assert summary["video"]["renderer"].startswith("opencv")
+    assert summary["video"]["frames"] == 7  # one per 0.5 s of simulated time
+    assert (out / "search.mp4").stat().st_size > 1000
