@@ -342,6 +342,9 @@ def _run_bench(args: argparse.Namespace) -> dict:
         summary["estimator_max_update_us"] = max(v["update_us"] for v in updates)
         summary["estimator_max_state_bytes"] = max(v["state_bytes"] for v in updates)
         summary.update(bench_thermal(repeats=10 if args.quick else 50))
+        from cyborgsim.search import bench_search
+
+        summary.update(bench_search(30.0 if args.quick else 120.0))
         from cyborgsim.studies.classifier import bench_classifier
 
         summary.update(bench_classifier(repeats=5 if args.quick else 20))

@@ -25,6 +25,7 @@ else "background". A false alarm is a "person" decision on a source that is not 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -484,3 +485,18 @@ class VideoWriter:
             self._writer.release()
         if self._renderer is not None:
             self._renderer.close()
+
+
+def bench_search(simulated_s: float = 60.0) -> dict:
+    """Speed of the indoor search (physics, camera, explorer), the first ``simulated_s``
+    seconds: real-time factor on the wall clock and on CPU time (``bench`` entry; target
+    >= 10x)."""
+    from cyborgsim import scenario as scenario_mod
+
+    sc = scenario_mod.load("indoor")
+    sc = dataclasses.replace(sc, data={**sc.data, "duration_s": simulated_s})
+    _, _, rec = simulate(sc)
+    sim_s = rec.rows[-1][0] if rec.rows else 0.0
+    return {"search_indoor_simulated_s": sim_s,
+            "search_indoor_real_time_factor": sim_s / rec.wall_s,
+            "search_indoor_cpu_real_time_factor": sim_s / rec.cpu_s}
