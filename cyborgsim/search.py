@@ -411,14 +411,19 @@ class VideoWriter:
         import mujoco
 
         try:
-            self._renderer = mujoco.Renderer(sim.world.model, self.height, self.width)
+            model = sim.world.model
+            model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
+            model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+            self._renderer = mujoco.Renderer(model, self.height, self.width)
             cam = mujoco.MjvCamera()
             cam.type = mujoco.mjtCamera.mjCAMERA_FREE
             cam.lookat[:] = (0.0, 0.0, 0.0)
             cam.elevation, cam.azimuth = -90.0, 90.0
+            # Orthographic: the free camera's fovy is then the view's height in m.
             sy = self.scenario.data["arena"]["size_m"][1]
-            fovy = float(sim.world.model.vis.global_.fovy)
-            cam.distance = 1.08 * (sy / 2) / math.tan(math.radians(fovy / 2))
+            cam.orthographic = 1
+            model.vis.global_.fovy = 1.08 * sy
+            cam.distance = 10.0
             self._camera = cam
             self.renderer_name = "mujoco"
         except Exception as err:  # no OpenGL context here: draw the view instead
@@ -464,6 +469,7 @@ class VideoWriter:
             img = self._drawn_view(sim, index)
         for (x0, y0, _), (x1, y1, phase) in zip(self._trail, self._trail[1:], strict=False):
             cv2.line(img, self._to_px(x0, y0), self._to_px(x1, y1), PHASE_BGR[phase], 2)
+        cv2.circle(img, self._to_px(x, y), 12, PHASE_BGR[explorer.phase], 2)  # the insect
         if rec.frames:
             frame = rec.frames[-1]
             lo, hi = float(frame.min()), float(frame.max())
