@@ -28,9 +28,9 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
     "response": ("stimulated linear/angular and natural speeds of the cohort against SPEC "
                  "section 6", {"seed": 0, "insects": 4, "trials": 20}),
     "natural": ("natural-walk state machine parameters recovered from simulated walks",
-                {"seed": 0, "minutes": 30.0, "insects": 4, "jobs": None}),
+                {"seed": 0, "minutes": 30.0, "insects": 4, "workers": None, "scheduler": None}),
     "wallbox": ("natural walks in a 1 m x 1 m walled box: real-time factor, time along walls",
-                {"seed": 0, "minutes": 10.0, "insects": 5, "jobs": None}),
+                {"seed": 0, "minutes": 10.0, "insects": 5, "workers": None, "scheduler": None}),
     "blob": ("blob-detection accuracy and thermal information vs distance",
              {"seed": 0, "frames": 200}),
     "imu2d": ("IMU-only localization error on a flat 8 m x 12 m arena",
@@ -57,9 +57,11 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
                     {"seed": 0, "insects": 3, "trials": 3, "minutes": 10.0, "workers": None,
                      "scheduler": None}),
 }
-STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "jobs", "frames", "variant",
+STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "frames", "variant",
                  "mode", "oven_c", "hours", "workers", "scheduler", "scenario")
-RESUMABLE_STUDIES = ("fidelity", "strategies", "imu-explore", "search")  # on the runner, resumable
+# On the runner, with resumable --out: an interrupted run keeps its finished trials in
+# OUT.partial, and the same command with the same --out resumes there.
+RESUMABLE_STUDIES = ("natural", "wallbox", "fidelity", "strategies", "imu-explore", "search")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -140,9 +142,6 @@ def _parser() -> argparse.ArgumentParser:
                    help="imu2d/imu3d: longest trial, s")
     p.add_argument("--minutes", type=_number(float, 0.0, 1440.0, exclusive_low=True),
                    help="natural, wallbox: simulated minutes per insect")
-    p.add_argument("--jobs", type=_number(int, 1, 1024),
-                   help="natural, wallbox: worker processes (default: one per insect, at most "
-                        "one per CPU core)")
     p.add_argument("--frames", type=_number(int, BLOB_MIN_FRAMES, 100000),
                    help="blob: noisy frames per distance; classifier: held-out scenes (the "
                         "shifted domain gets half as many)")
@@ -228,7 +227,12 @@ def _run_study(args: argparse.Namespace) -> dict:
     out = args.out or default_out_dir(f"study-{args.name}")
     _check_out(out)
     if args.name in RESUMABLE_STUDIES:
+        if o["workers"] is not None and o["scheduler"] is not None:
+            raise ScenarioError("--workers applies to the embedded cluster only; the cluster "
+                                "at --scheduler has the workers it was started with")
         with resumable_output(out, f"study {args.name}") as stage:
+            if stage.resumed:
+                print(f"resuming in {stage.path}", file=sys.stderr)
             summary = _run_exploration_study(args.name, o, stage.path)
             stage.finished = not summary.get("interrupted", False)
         print(f"wrote {out if stage.finished else stage.path}")
@@ -242,17 +246,6 @@ def _run_study(args: argparse.Namespace) -> dict:
             from cyborgsim.studies.response import run_response_study
 
             summary = run_response_study(staging, o["insects"], o["trials"], o["seed"])
-        elif args.name == "natural":
-            from cyborgsim.studies.natural import run_natural_study
-
-            summary = run_natural_study(staging, minutes=o["minutes"], seed=o["seed"],
-                                        insects=o["insects"], jobs=o["jobs"])
-        elif args.name == "wallbox":
-            from cyborgsim.studies.natural import run_wall_check
-
-            summary = run_wall_check(o["minutes"], o["seed"], o["insects"], o["jobs"])
-            with interrupts.signals_deferred():
-                write_json(staging / "summary.json", summary)
         elif args.name in ("imu2d", "imu3d"):
             from cyborgsim.studies import imu
 
@@ -297,10 +290,23 @@ def _run_train(args: argparse.Namespace) -> dict:
 
 
 def _run_exploration_study(name: str, o: dict, staging: Path) -> dict:
-    """Issue 11 studies, on the Dask study runner; bad parameters exit 2."""
+    """The studies on the Dask study runner; bad parameters exit 2."""
     from cyborgsim.studies.runner import RunnerConfig
 
     config = RunnerConfig(workers=o["workers"], scheduler=o["scheduler"])
+    if name == "natural":
+        from cyborgsim.studies.natural import run_natural_study
+
+        return run_natural_study(staging, minutes=o["minutes"], seed=o["seed"],
+                                 insects=o["insects"], runner=config)
+    if name == "wallbox":
+        from cyborgsim.studies.natural import run_wall_check
+
+        summary = run_wall_check(staging / "trials", o["minutes"], o["seed"], o["insects"],
+                                 config)
+        with interrupts.signals_deferred():
+            write_json(staging / "summary.json", summary)
+        return summary
     try:
         if name == "strategies":
             from cyborgsim.studies.strategies import run_strategy_study
