@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib
 import json
 import sys
 import tempfile
@@ -15,7 +16,7 @@ from typing import NoReturn
 from cyborgsim import interrupts
 from cyborgsim.constants import SCENARIO_DIR
 from cyborgsim.outputs import default_out_dir, resumable_output, staged_output, write_json
-from cyborgsim.schema import ScenarioError
+from cyborgsim.schema import ScenarioError, one_line
 
 SEED_MAX = 2**31 - 1  # as a scenario's seed and cohort_seed
 BLOB_MIN_FRAMES = 5  # one frame per bearing (studies.blob.BEARINGS_DEG): the study's floor
@@ -57,11 +58,14 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
                     {"seed": 0, "insects": 3, "trials": 3, "minutes": 10.0, "workers": None,
                      "scheduler": None}),
 }
-STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "frames", "variant",
-                 "mode", "oven_c", "hours", "workers", "scheduler", "scenario")
-# On the runner, with resumable --out: an interrupted run keeps its finished trials in
-# OUT.partial, and the same command with the same --out resumes there.
-RESUMABLE_STUDIES = ("natural", "wallbox", "fidelity", "strategies", "imu-explore", "search")
+STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "workers", "scheduler",
+                 "frames", "variant", "mode", "oven_c", "hours", "scenario")
+# Studies whose trials run on cyborgsim.studies.runner: --workers, --scheduler, resumable --out.
+# (oven and steering run on the runner too, in a plain output folder.)
+RUNNER_STUDIES = ("natural", "wallbox", "fidelity", "strategies", "imu-explore", "search")
+
+
+_DEFAULT_TEXT = {"workers": "one per core", "scheduler": "embedded cluster"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -117,7 +121,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="search scenarios: an overhead MP4 with the thermal frame and phase "
                         "inset; others: the thermal frames' MP4")
     lines = [textwrap.fill(f"{name:9s} {text}; options: " + (", ".join(
-        f"--{k} {'one per core' if v is None else v}" for k, v in opts.items()) or "none"),
+        f"--{k} {_DEFAULT_TEXT.get(k, v)}" for k, v in opts.items()) or "none"),
         width=96, initial_indent="  ", subsequent_indent=" " * 12)
         for name, (text, opts) in STUDIES.items()]
     p = sub.add_parser(
@@ -131,7 +135,11 @@ def _parser() -> argparse.ArgumentParser:
                                       "streams of the run.", width=96))
     p.add_argument("name", choices=tuple(STUDIES), metavar="NAME",
                    help="one of " + ", ".join(STUDIES))
-    p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
+    p.add_argument("--out", type=Path,
+                   help="output folder (default: a new one under runs/); for " +
+                        ", ".join(RUNNER_STUDIES) + " an interrupted run keeps its finished "
+                        "trials in OUT.partial, and the same command with the same --out "
+                        "resumes there")
     p.add_argument("--seed", type=_number(int, 0, SEED_MAX),
                    help="cohort and random-stream seed (default 0)")
     p.add_argument("--insects", type=_number(int, 1, 1000), help="insects (cohort size)")
@@ -142,6 +150,12 @@ def _parser() -> argparse.ArgumentParser:
                    help="imu2d/imu3d: longest trial, s")
     p.add_argument("--minutes", type=_number(float, 0.0, 1440.0, exclusive_low=True),
                    help="natural, wallbox: simulated minutes per insect")
+    p.add_argument("--workers", type=_number(int, 1, 1024),
+                   help=", ".join(RUNNER_STUDIES) + ": worker processes of the embedded Dask "
+                        "cluster (default: one per CPU core)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help=", ".join(RUNNER_STUDIES) + ": run the trials on the existing Dask "
+                        "cluster whose scheduler is at ADDRESS (e.g. tcp://host:8786)")
     p.add_argument("--frames", type=_number(int, BLOB_MIN_FRAMES, 100000),
                    help="blob: noisy frames per distance; classifier: held-out scenes (the "
                         "shifted domain gets half as many)")
@@ -153,10 +167,6 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--hours", type=_number(float, 0.0, 1000.0, exclusive_low=True),
                    help="strategies: simulated hours per trial")
     p.add_argument("--scenario", help="search: the search scenario (indoor, outdoor or a .toml)")
-    p.add_argument("--workers", type=_number(int, 1, 1024),
-                   help="studies on the runner: Dask worker processes (default: one per core)")
-    p.add_argument("--scheduler", help="studies on the runner: address of an existing Dask "
-                                       "scheduler (default: a local cluster)")
     p = sub.add_parser("train", help="train an on-board model (classifier: the human check)")
     p.add_argument("name", choices=("classifier",))
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
@@ -226,17 +236,11 @@ def _run_study(args: argparse.Namespace) -> dict:
     o = _study_options(args)
     out = args.out or default_out_dir(f"study-{args.name}")
     _check_out(out)
-    if args.name in RESUMABLE_STUDIES:
-        if o["workers"] is not None and o["scheduler"] is not None:
-            raise ScenarioError("--workers applies to the embedded cluster only; the cluster "
-                                "at --scheduler has the workers it was started with")
-        with resumable_output(out, f"study {args.name}") as stage:
-            if stage.resumed:
-                print(f"resuming in {stage.path}", file=sys.stderr)
-            summary = _run_exploration_study(args.name, o, stage.path)
-            stage.finished = not summary.get("interrupted", False)
-        print(f"wrote {out if stage.finished else stage.path}")
-        return summary
+    if args.name in RUNNER_STUDIES:
+        return _run_runner_study(args, out, o)
+    # Import the study before its output folder exists (a Ctrl-C while importing leaves none).
+    importlib.import_module("cyborgsim.studies." + ("imu" if args.name in ("imu2d", "imu3d")
+                                                    else args.name))
     with staged_output(out) as staging:
         if args.name == "gait":
             from cyborgsim.studies.gait import run_gait_study
@@ -251,6 +255,10 @@ def _run_study(args: argparse.Namespace) -> dict:
 
             run = imu.run_imu2d_study if args.name == "imu2d" else imu.run_imu3d_study
             summary = run(staging, o["insects"], o["trials"], o["seed"], o["duration"])
+        elif args.name == "classifier":
+            from cyborgsim.studies.classifier import run_classifier_study
+
+            summary = run_classifier_study(staging, seed=o["seed"], n_scenes=o["frames"])
         elif args.name in ("oven", "steering"):
             from cyborgsim.studies.runner import RunnerConfig
 
@@ -265,16 +273,68 @@ def _run_study(args: argparse.Namespace) -> dict:
 
                 summary = run_steering_study(staging, o["insects"], o["trials"], o["seed"],
                                              runner)
-        elif args.name == "classifier":
-            from cyborgsim.studies.classifier import run_classifier_study
-
-            summary = run_classifier_study(staging, seed=o["seed"], n_scenes=o["frames"])
         else:
             from cyborgsim.studies.blob import run_blob_study
 
             summary = run_blob_study(staging, frames_per_distance=o["frames"], seed=o["seed"])
     print(f"wrote {out}")
     return summary
+
+
+def _run_runner_study(args: argparse.Namespace, out: Path, o: dict[str, object]) -> dict:
+    """A study on the runner: its trial files survive an interruption in ``out``.partial, and
+    the same command with the same ``--out`` resumes there (cyborgsim.outputs.resumable_output)."""
+    from cyborgsim.studies.runner import RunnerConfig
+
+    if o["workers"] is not None and o["scheduler"] is not None:
+        raise ScenarioError("--workers applies to the embedded cluster only; the cluster at "
+                            "--scheduler has the workers it was started with")
+    runner = RunnerConfig(workers=o["workers"], scheduler=o["scheduler"])
+    with resumable_output(out, f"study {args.name}") as stage:
+        if stage.resumed:
+            print(f"resuming in {stage.path}", file=sys.stderr)
+        if args.name in ("fidelity", "strategies", "imu-explore", "search"):
+            summary = _run_exploration_study(args.name, o, stage.path, runner)
+        elif args.name == "natural":
+            from cyborgsim.studies.natural import run_natural_study
+
+            summary = run_natural_study(stage.path, minutes=o["minutes"], seed=o["seed"],
+                                        insects=o["insects"], runner=runner)
+        else:
+            from cyborgsim.studies.natural import run_wall_check
+
+            summary = run_wall_check(stage.path / "trials", o["minutes"], o["seed"],
+                                     o["insects"], runner)
+            with interrupts.signals_deferred():
+                write_json(stage.path / "summary.json", summary)
+        stage.finished = not summary.get("interrupted")
+    if stage.finished:
+        print(f"wrote {out}")
+    return summary
+
+
+def _run_exploration_study(name: str, o: dict, staging: Path, config) -> dict:
+    """The exploration and search studies on the runner; bad parameters exit 2."""
+    try:
+        if name == "search":
+            from cyborgsim.studies.search import run_search_study
+
+            return run_search_study(staging, o["scenario"], o["trials"], o["seed"], config)
+        if name == "strategies":
+            from cyborgsim.studies.strategies import run_strategy_study
+
+            return run_strategy_study(staging, o["trials"], o["hours"], o["seed"], config)
+        if name == "fidelity":
+            from cyborgsim.studies.fidelity import run_fidelity_study
+
+            return run_fidelity_study(staging, o["minutes"], o["insects"], seed=o["seed"],
+                                      config=config)
+        from cyborgsim.studies.imu_explore import run_imu_explore_study
+
+        return run_imu_explore_study(staging, o["insects"], o["trials"], o["minutes"],
+                                     o["seed"], config)
+    except ValueError as err:
+        raise ScenarioError(f"study {name}: {err}") from None
 
 
 def _run_train(args: argparse.Namespace) -> dict:
@@ -287,46 +347,6 @@ def _run_train(args: argparse.Namespace) -> dict:
                                    install=args.install)
     print(f"wrote {out}")
     return summary
-
-
-def _run_exploration_study(name: str, o: dict, staging: Path) -> dict:
-    """The studies on the Dask study runner; bad parameters exit 2."""
-    from cyborgsim.studies.runner import RunnerConfig
-
-    config = RunnerConfig(workers=o["workers"], scheduler=o["scheduler"])
-    if name == "natural":
-        from cyborgsim.studies.natural import run_natural_study
-
-        return run_natural_study(staging, minutes=o["minutes"], seed=o["seed"],
-                                 insects=o["insects"], runner=config)
-    if name == "wallbox":
-        from cyborgsim.studies.natural import run_wall_check
-
-        summary = run_wall_check(staging / "trials", o["minutes"], o["seed"], o["insects"],
-                                 config)
-        with interrupts.signals_deferred():
-            write_json(staging / "summary.json", summary)
-        return summary
-    try:
-        if name == "strategies":
-            from cyborgsim.studies.strategies import run_strategy_study
-
-            return run_strategy_study(staging, o["trials"], o["hours"], o["seed"], config)
-        if name == "search":
-            from cyborgsim.studies.search import run_search_study
-
-            return run_search_study(staging, o["scenario"], o["trials"], o["seed"], config)
-        if name == "fidelity":
-            from cyborgsim.studies.fidelity import run_fidelity_study
-
-            return run_fidelity_study(staging, o["minutes"], o["insects"], seed=o["seed"],
-                                      config=config)
-        from cyborgsim.studies.imu_explore import run_imu_explore_study
-
-        return run_imu_explore_study(staging, o["insects"], o["trials"], o["minutes"],
-                                     o["seed"], config)
-    except ValueError as err:
-        raise ScenarioError(f"study {name}: {err}") from None
 
 
 def _run_bench(args: argparse.Namespace) -> dict:
@@ -352,9 +372,6 @@ def _run_bench(args: argparse.Namespace) -> dict:
         from cyborgsim.search import bench_search
 
         summary.update(bench_search(30.0 if args.quick else 120.0))
-        from cyborgsim.studies.classifier import bench_classifier
-
-        summary.update(bench_classifier(repeats=5 if args.quick else 20))
         write_json(staging / "summary.json", summary)
     print(f"wrote {out}")
     return summary
@@ -372,10 +389,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         summary = handlers[args.command](args)
     except (ScenarioError, FileExistsError) as err:
-        print(f"error: {err}", file=sys.stderr)
+        print(f"error: {one_line(str(err))}", file=sys.stderr)
         return 2
     except OSError as err:  # a file that cannot be read or written: one line, not a traceback
-        print(f"error: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
+        print(one_line(f"error: {err.filename or ''}: {err.strerror or err}"), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

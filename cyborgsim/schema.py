@@ -11,8 +11,17 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 
+def one_line(text: str) -> str:
+    """``text`` with every non-printable character (line breaks included) escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 class ScenarioError(ValueError):
-    """A scenario file that cannot be used; the message is one line for the user."""
+    """A scenario file that cannot be used; the message is one line for the user (characters
+    from the file that would break the line are escaped)."""
+
+    def __init__(self, message: str):
+        super().__init__(one_line(message))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -146,10 +155,11 @@ def validate(where: str, data: Mapping[str, Any], section: Section, prefix: str 
 
 
 def checked(where: str, key: str, build: Callable[[], Any]) -> Any:
-    """Run a constructor that may raise ValueError and turn it into a ScenarioError."""
+    """Run a constructor of values from the file that may raise ValueError or TypeError (a
+    value of the wrong type) and turn it into a ScenarioError."""
     try:
         return build()
     except ScenarioError:
         raise
-    except ValueError as err:
+    except (ValueError, TypeError) as err:
         raise ScenarioError(f"{where}: key '{key}': {err}") from None

@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -172,6 +173,11 @@ CASES = [
          2, ("study gait does not take --seed",)),
     Case("frames-not-for-imu", {}, ["study", "imu2d", "--frames", "10", "--out", "{tmp}/out"],
          2, ("study imu2d does not take --frames", "--trials")),
+    Case("workers-not-for-gait", {}, ["study", "gait", "--workers", "2", "--out", "{tmp}/out"],
+         2, ("study gait does not take --workers",)),
+    Case("workers-with-scheduler", {}, ["study", "natural", "--workers", "2", "--scheduler",
+                                        "tcp://127.0.0.1:1", "--out", "{tmp}/out"], 2,
+         ("--workers applies to the embedded cluster only",)),
     Case("unknown-study", {}, ["study", "dance"], 2, ("invalid choice: 'dance'", "gait")),
     # --- interruptions (item 2, and item 3's clean-up after signals)
     Case("sigint-keeps-recording", {"s.toml": LONG}, SCEN, 130, ("interrupted",),
@@ -189,6 +195,12 @@ CASES = [
     Case("response-sigint-keeps-finished-trials", {},
          ["study", "response", "--insects", "2", "--out", "{tmp}/out"], 130, ("wrote",),
          signals=((5.0, signal.SIGINT),), kept=True),
+    Case("blob-sigterm-keeps-finished-distances", {},
+         ["study", "blob", "--frames", "400", "--out", "{tmp}/out"], 143, ("interrupted",),
+         signals=((4.0, signal.SIGTERM),), kept=True),
+    Case("imu2d-sigint-keeps-finished-trials", {},
+         ["study", "imu2d", "--insects", "1", "--trials", "1", "--out", "{tmp}/out"], 130,
+         ("interrupted",), signals=((6.0, signal.SIGINT),), kept=True),
 ]
 
 
@@ -252,8 +264,8 @@ def test_bad_input_and_interruptions(case: Case, tmp_path: Path, capsys,
 
 @pytest.fixture
 def restore_signals() -> None:
-    """``cli.main`` installs its SIGINT/SIGTERM handlers: put pytest's back afterwards."""
-    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    """``cli.main`` installs its SIGINT/SIGTERM/SIGALRM handlers: put pytest's back."""
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM)}
     yield
     for s, handler in saved.items():
         signal.signal(s, handler)
@@ -261,3 +273,53 @@ def restore_signals() -> None:
 
 def test_cli_frame_floor_is_the_blob_studys() -> None:
     assert len(BEARINGS_DEG) == cli.BLOB_MIN_FRAMES
+
+
+def test_second_signal_while_writing_is_deferred_and_the_output_complete(
+        tmp_path: Path, monkeypatch, capsys, restore_signals: None) -> None:
+    """Deterministic form of the row second-signal-while-writing: SIGINT during the third
+    control step, SIGTERM while the trajectory is being written."""
+    from cyborgsim import runs
+    from cyborgsim.simulation import Simulation
+
+    step, write_csv = Simulation.step, runs.write_csv
+
+    def step_then_sigint(sim: Simulation):
+        samples = step(sim)
+        if sim.time_s > 0.025:
+            os.kill(os.getpid(), signal.SIGINT)
+        return samples
+
+    def sigterm_then_write(*args, **kwargs) -> None:
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.01)  # the handler runs here, inside the deferred write
+        write_csv(*args, **kwargs)
+
+    monkeypatch.setattr(Simulation, "step", step_then_sigint)
+    monkeypatch.setattr(runs, "write_csv", sigterm_then_write)
+    (tmp_path / "s.toml").write_text(LONG)
+    code = cli.main(["scenario", str(tmp_path / "s.toml"), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 130 and "SIGTERM received: finishing the output first" in err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["duration_s"] == pytest.approx(0.02)
+    rows = (tmp_path / "out" / "trajectory.csv").read_text().splitlines()
+    assert len(rows) == 1 + 3  # header, t = 0 and the two steps recorded before the SIGINT
+    assert (tmp_path / "out" / "path.png").stat().st_size > 1000
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "s.toml"]
+
+
+def test_scenario_seed_flag_overrides_the_files_seed(tmp_path: Path, capsys,
+                                                     restore_signals: None) -> None:
+    (tmp_path / "s.toml").write_text(BASE)
+    imu = {}
+    for seed in (0, 7):
+        out = tmp_path / f"out{seed}"
+        assert cli.main(["scenario", str(tmp_path / "s.toml"), "--out", str(out), "--seed",
+                         str(seed)]) == 0
+        assert json.loads((out / "summary.json").read_text())["seed"] == seed
+        imu[seed] = (out / "trajectory.csv").read_text().splitlines()[2].split(",")[7:13]
+        profile = json.loads((out / "profiles.json").read_text())
+        imu[f"profile{seed}"] = profile
+    assert imu[0] != imu[7]  # new sensor noise
+    assert imu["profile0"] == imu["profile7"]  # the same animal (cohort_seed unchanged)
