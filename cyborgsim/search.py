@@ -38,6 +38,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from controllers.exploration import ExplorationParams
 from controllers.explorer import (
     FOUND,
     PHASE1,
@@ -48,6 +49,7 @@ from controllers.explorer import (
     SearchParams,
     pinhole_bearing_rad,
 )
+from controllers.waypoints import WaypointParams
 from cyborgsim.insect import InsectProfile
 from cyborgsim.interrupts import signals_deferred
 from cyborgsim.outputs import staged_output, write_csv, write_json
@@ -77,7 +79,11 @@ def make_search(insect: dict, profile: InsectProfile, seed: int,
                             f"on-board human classifier: {check.error}")
     cfg = insect["controller"]
     sx, sy = arena_size_m
-    params = SearchParams(environment=cfg["environment"], steering_mode=cfg["mode"])
+    params = SearchParams(environment=cfg["environment"], steering_mode=cfg["mode"],
+                          exploration=ExplorationParams(navigator=WaypointParams(
+                              cfg["arrival_radius_m"], cfg["heading_tolerance_deg"],
+                              cfg["amplitude_v"], cfg["pulse_frequency_hz"], cfg["duration_s"],
+                              cfg["mode"])))
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(12,)))
     return HumanSearch((-sx / 2, -sy / 2, sx / 2, sy / 2), rng, check, imu_gain,
                        (insect["x_m"], insect["y_m"]), params)
