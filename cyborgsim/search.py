@@ -14,7 +14,7 @@ folder:
   Phase I/III detections (explorer's pose), the true person and the reported position;
 - with ``--video``: ``search.mp4``, an overhead view (MuJoCo offscreen render, EGL; where no
   OpenGL context can be made, the same view drawn with OpenCV) with the current thermal
-  frame and phase inset, one video frame per 0.5 s of simulated time.
+  frame and phase inset, one video frame per second of simulated time, played at 8 fps.
 
 Truth (world side, never seen by the backpack): at every trigger and every Phase III
 decision the source at the blob is looked up on the camera's rays (``ThermalCamera.coverage``
@@ -65,7 +65,11 @@ SEARCH_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "yaw_rad", "est_x_m", "est_y_m", "
                   "phase")
 COVERAGE_MIN = 0.25  # share of the 3 x 3 blob window an object must cover to be "at the blob"
 PATCH_BEARING_DEG = 10.0
-VIDEO_PERIOD_S = 0.5
+# One video frame per simulated second (the camera's 1 Hz), played at 8 frames per second: a
+# software (EGL) render costs about 0.1 s of CPU per 480 px frame, twice the physics of that
+# second.
+VIDEO_PERIOD_S = 1.0
+VIDEO_FPS = 8.0
 
 
 def make_search(insect: dict, profile: InsectProfile, seed: int,
@@ -400,7 +404,7 @@ class VideoWriter:
     """The overhead video (module docstring): MuJoCo offscreen render where an OpenGL context
     can be made, else an OpenCV drawing of the same top view."""
 
-    def __init__(self, path: Path, scenario: Scenario, width: int = 640):
+    def __init__(self, path: Path, scenario: Scenario, width: int = 480):
         self.path, self.scenario = path, scenario
         sx, sy = scenario.data["arena"]["size_m"]
         self.width = width - width % 2
@@ -436,7 +440,7 @@ class VideoWriter:
             self._renderer = None
             self.renderer_name = f"opencv (no OpenGL: {type(err).__name__})"
         self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"),
-                                       1.0 / VIDEO_PERIOD_S * 4, (self.width, self.height))
+                                       VIDEO_FPS, (self.width, self.height))
 
     def _to_px(self, x: float, y: float) -> tuple[int, int]:
         sx, sy = self.scenario.data["arena"]["size_m"]

@@ -274,5 +274,5 @@ def test_video_without_opengl_and_ctrl_c_keeps_a_valid_summary(tmp_path: Path, c
     summary = json.loads((out / "summary.json").read_text())
     assert summary["interrupted"] and 2.9 < summary["simulated_s"] <= 3.1
     assert summary["video"]["renderer"].startswith("opencv")
-    assert summary["video"]["frames"] == 7  # one per 0.5 s of simulated time
+    assert summary["video"]["frames"] == 4  # at the start, then one per simulated second
     assert (out / "search.mp4").stat().st_size > 1000
