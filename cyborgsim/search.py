@@ -70,6 +70,7 @@ PATCH_BEARING_DEG = 10.0
 # second.
 VIDEO_PERIOD_S = 1.0
 VIDEO_FPS = 8.0
+PANEL_PX = 176  # the side panel: time, phase, the latest thermal frame
 
 
 def make_search(insect: dict, profile: InsectProfile, seed: int,
@@ -440,7 +441,7 @@ class VideoWriter:
             self._renderer = None
             self.renderer_name = f"opencv (no OpenGL: {type(err).__name__})"
         self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"),
-                                       VIDEO_FPS, (self.width, self.height))
+                                       VIDEO_FPS, (self.width + PANEL_PX, self.height))
 
     def _to_px(self, x: float, y: float) -> tuple[int, int]:
         sx, sy = self.scenario.data["arena"]["size_m"]
@@ -480,19 +481,21 @@ class VideoWriter:
         for (x0, y0, _), (x1, y1, phase) in zip(self._trail, self._trail[1:], strict=False):
             cv2.line(img, self._to_px(x0, y0), self._to_px(x1, y1), PHASE_BGR[phase], 2)
         cv2.circle(img, self._to_px(x, y), 12, PHASE_BGR[explorer.phase], 2)  # the insect
+        panel = np.zeros((self.height, PANEL_PX, 3), np.uint8)  # beside the view: hides nothing
+        cv2.putText(panel, f"t = {sim.time_s:.1f} s", (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6,
+                    (255, 255, 255), 1, cv2.LINE_AA)
+        cv2.putText(panel, explorer.phase, (8, 52), cv2.FONT_HERSHEY_SIMPLEX, 0.8,
+                    PHASE_BGR[explorer.phase], 2, cv2.LINE_AA)
         if rec.frames:
             frame = rec.frames[-1]
             lo, hi = float(frame.min()), float(frame.max())
             norm = np.uint8(255 * np.clip((frame - lo) / max(hi - lo, 1e-6), 0, 1))
             inset = cv2.resize(cv2.applyColorMap(norm, cv2.COLORMAP_INFERNO), (160, 160),
                                interpolation=cv2.INTER_NEAREST)
-            img[8:168, self.width - 168: self.width - 8] = inset
-            cv2.putText(img, f"{lo:.0f}-{hi:.0f} C", (self.width - 166, 184),
+            panel[70:230, 8:168] = inset
+            cv2.putText(panel, f"thermal {lo:.0f}-{hi:.0f} C", (8, 250),
                         cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
-        cv2.rectangle(img, (0, 0), (300, 30), (0, 0, 0), -1)
-        cv2.putText(img, f"t = {sim.time_s:6.1f} s  {explorer.phase}", (6, 21),
-                    cv2.FONT_HERSHEY_SIMPLEX, 0.6, PHASE_BGR[explorer.phase], 2, cv2.LINE_AA)
-        self._writer.write(img)
+        self._writer.write(np.hstack([img, panel]))
         self.count += 1
         self.next_t_s += VIDEO_PERIOD_S
 
