@@ -256,6 +256,11 @@ def summarize(scenario: Scenario, sim: Simulation, explorer: HumanSearch,
     triggers = [lab for lab in rec.labels if lab["event"] == "trigger"]
     rejected = [lab for lab in rec.labels if lab["event"] == "recapture_rejected"]
     patch_triggers = [lab for lab in triggers if lab["kind"] == "warm_air_patch"]
+    # A trigger's outcome is the next labelled event: its re-capture rejected it, or it went on
+    # (a Phase III decision, or the re-capture passed and the next event came later).
+    outcome = {id(a): b["event"] for a, b in zip(rec.labels, rec.labels[1:], strict=False)}
+    patch_rejected = sum(1 for lab in patch_triggers
+                         if outcome.get(id(lab)) == "recapture_rejected")
     i_confirm = None
     if report is not None:
         i_confirm = int(np.searchsorted(table[:, 0], report["t_s"]))
@@ -290,8 +295,7 @@ def summarize(scenario: Scenario, sim: Simulation, explorer: HumanSearch,
         "phase3_decisions": len(decisions),
         "triggers_by_source_kind": _count(lab["kind"] for lab in triggers),
         "patches_met": len(patch_triggers),
-        "patches_rejected_by_recapture": sum(1 for lab in rejected
-                                             if lab["kind"] == "warm_air_patch"),
+        "patches_rejected_by_recapture": patch_rejected,
         "recapture_rejections": len(rejected),
         "phase1_destinations": len(explorer.destinations),
         "rejected_sources_m": [list(s) for s in explorer.rejected_sources],
