@@ -19,8 +19,9 @@ folder:
 Truth (world side, never seen by the backpack): at every trigger and every Phase III
 decision the source at the blob is looked up on the camera's rays (``ThermalCamera.coverage``
 of each solid object over the 3 x 3 pixels around the blob; at least 25 % coverage names
-it); failing that, an active warm-air patch within 10 deg of the blob's bearing names it;
-else "background". A false alarm is a "person" decision on a source that is not a person.
+it); failing that, an active warm-air patch whose ellipsoid (its largest radius) the blob's
+ray passes through, or which holds the camera, names it; else "background". A false alarm
+is a "person" decision on a source that is not a person.
 """
 
 from __future__ import annotations
@@ -47,7 +48,6 @@ from controllers.explorer import (
     PHASES,
     HumanSearch,
     SearchParams,
-    pinhole_bearing_rad,
 )
 from controllers.waypoints import WaypointParams
 from cyborgsim.insect import InsectProfile
@@ -64,7 +64,6 @@ PHASE_BGR = {PHASE1: (180, 119, 31), PHASE2: (14, 127, 255), PHASE3_CHECK: (40, 
 SEARCH_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "yaw_rad", "est_x_m", "est_y_m", "est_yaw_rad",
                   "phase")
 COVERAGE_MIN = 0.25  # share of the 3 x 3 blob window an object must cover to be "at the blob"
-PATCH_BEARING_DEG = 10.0
 # One video frame per simulated second (the camera's 1 Hz), played at 8 frames per second: a
 # software (EGL) render costs about 0.1 s of CPU per 480 px frame, twice the physics of that
 # second.
@@ -138,11 +137,17 @@ class TruthLabeler:
         cam = self.camera.cam_id
         origin = data.cam_xpos[cam]
         rot = data.cam_xmat[cam].reshape(3, 3)
-        blob_bearing = pinhole_bearing_rad(u)
+        half = math.tan(math.radians(self.camera.config.fov_deg / 2.0))
+        n = self.camera.config.resolution_px
+        ray = rot @ np.array([half * (2.0 * (u - 0.5) / n - 1.0),
+                              half * (1.0 - 2.0 * (v - 0.5) / n), -1.0])  # camera: -z ahead
         for state in self.sim.thermal_scene.patch_states(model, t_s):
-            local = rot.T @ (data.geom_xpos[state.geom_id] - origin)  # x right, -z forward
-            bearing = math.atan2(-local[0], -local[2])
-            if local[2] < 0 and abs(bearing - blob_bearing) < math.radians(PATCH_BEARING_DEG):
+            to_centre = data.geom_xpos[state.geom_id] - origin
+            dist = float(np.linalg.norm(to_centre))
+            radius = float(model.geom_size[state.geom_id].max())
+            angle = math.acos(float(np.clip(ray @ to_centre / (np.linalg.norm(ray) * dist),
+                                            -1.0, 1.0)))
+            if dist <= radius or angle <= math.asin(radius / dist):
                 return {"object": self.patches.get(state.geom_id, "patch"),
                         "kind": "warm_air_patch"}
         return {"object": "background", "kind": "none"}
