@@ -54,16 +54,20 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
                    "arena (kinematic world), coverage and search time",
                    {"seed": 0, "trials": 30, "hours": 24.0, "workers": None,
                     "scheduler": None}),
+    "search": ("SPEC 9 human search (three-phase explorer), one trial per seed: success, time to "
+               "find, false alarms, victim error, warm-air patches",
+               {"seed": 0, "trials": 20, "scenario": "indoor", "workers": None,
+                "scheduler": None}),
     "imu-explore": ("SPEC 8: IMU-steered Levy exploration on the physics, true vs believed "
                     "coverage of 600 cells", {"seed": 0, "insects": 3, "trials": 3,
                                               "minutes": 10.0, "workers": None,
                                               "scheduler": None}),
 }
 STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "workers", "scheduler",
-                 "frames", "variant", "mode", "oven_c", "scenes", "hours")
+                 "frames", "variant", "mode", "oven_c", "scenes", "hours", "scenario")
 # Studies whose trials run on cyborgsim.studies.runner: --workers, --scheduler, resumable --out.
 RUNNER_STUDIES = ("natural", "wallbox", "oven", "steering", "fidelity", "strategies",
-                  "imu-explore")
+                  "imu-explore", "search")
 
 
 _DEFAULT_TEXT = {"workers": "one per core", "scheduler": "embedded cluster",
@@ -120,6 +124,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_number(int, 0, SEED_MAX),
                    help="override the scenario's `seed` (sensor noise and behaviour streams; "
                         "the animals come from each insect's `cohort_seed`)")
+    p.add_argument("--video", action="store_true",
+                   help="search scenarios: an overhead MP4 with the thermal frame and phase "
+                        "inset; others: the thermal frames' MP4")
     lines = [textwrap.fill(f"{name:9s} {text}; options: " + (", ".join(
         f"--{k.replace('_', '-')} {_DEFAULT_TEXT.get(k, v) if v is None else v}"
         for k, v in opts.items()) or "none"),
@@ -162,6 +169,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="blob: noisy frames per distance")
     p.add_argument("--hours", type=_number(float, 0.0, 240.0, exclusive_low=True),
                    help="strategies: simulated hours per trial")
+    p.add_argument("--scenario", help="search: the search scenario (indoor, outdoor or a .toml)")
     p.add_argument("--scenes", type=_number(int, 10, 1000000),
                    help="classifier: held-out scenes (the shifted domain gets half as many)")
     p.add_argument("--variant", choices=("tracking", "imu", "both"),
@@ -220,8 +228,17 @@ def _run_scenario(args: argparse.Namespace) -> dict:
     scenario = scenario_mod.load(args.name)
     if args.seed is not None:
         scenario = dataclasses.replace(scenario, data={**scenario.data, "seed": args.seed})
+    from cyborgsim.search import is_search, run_search
+
     out = args.out or default_out_dir(f"scenario-{scenario.name}")
     _check_out(out)
+    if is_search(scenario):
+        summary = run_search(scenario, out, video=args.video)
+        print(f"wrote {out}")
+        return summary
+    if args.video:
+        scenario = dataclasses.replace(scenario, data={
+            **scenario.data, "outputs": {**scenario.data["outputs"], "video": True}})
     summary = run_scenario(scenario, out)
     print(f"wrote {out}")
     return summary
@@ -289,7 +306,7 @@ def _run_runner_study(args: argparse.Namespace, out: Path, o: dict[str, object])
 
             summary = run_steering_study(stage.path, o["insects"], o["trials"], o["seed"],
                                          runner)
-        elif args.name in ("fidelity", "strategies", "imu-explore"):
+        elif args.name in ("fidelity", "strategies", "imu-explore", "search"):
             summary = _run_exploration_study(args.name, stage.path, o, runner)
         else:
             from cyborgsim.studies.natural import run_wall_check
@@ -317,8 +334,12 @@ def _run_train(args: argparse.Namespace) -> dict:
 
 
 def _run_exploration_study(name: str, staging: Path, o: dict, runner) -> dict:
-    """Issue 11 studies; a bad parameter is a one-line error (exit 2)."""
+    """The exploration and search studies; a bad parameter is a one-line error (exit 2)."""
     try:
+        if name == "search":
+            from cyborgsim.studies.search import run_search_study
+
+            return run_search_study(staging, o["scenario"], o["trials"], o["seed"], runner)
         if name == "strategies":
             from cyborgsim.studies.strategies import run_strategy_study
 
@@ -359,6 +380,9 @@ def _run_bench(args: argparse.Namespace) -> dict:
         from cyborgsim.studies.classifier import bench_classifier
 
         summary.update(bench_classifier(repeats=5 if args.quick else 20))
+        from cyborgsim.search import bench_search
+
+        summary.update(bench_search(30.0 if args.quick else 120.0))
         write_json(staging / "summary.json", summary)
     print(f"wrote {out}")
     return summary
