@@ -234,3 +234,8 @@ def write_csv(path: Path, header: Sequence[str], rows: np.ndarray) -> None:
     """Write a float table with a header line (``%.9g``)."""
     np.savetxt(path, np.asarray(rows, dtype=float), delimiter=",", header=",".join(header),
                comments="", fmt="%.9g")
+
+
+def report_progress(label: str, done: int, total: int, unit: str) -> None:
+    """One line on stderr after each finished item of a study, e.g. ``gait: 3/7 walks``."""
+    print(f"{label}: {done}/{total} {unit}", file=sys.stderr, flush=True)

@@ -18,6 +18,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -74,6 +75,7 @@ class Case:
     kept: bool = False  # the output folder exists afterwards, with "interrupted": true
     lock_held: bool = False  # another run holds {tmp}/out
     ignore_sigint: bool = False  # start it as a background job would be: SIGINT ignored
+    after: str = ""  # wait for this progress line on stderr (a finished item) before signalling
 
 
 CASES = [
@@ -191,16 +193,17 @@ CASES = [
     Case("sigterm-before-recording-leaves-nothing", {"s.toml": LONG}, SCEN, 143,
          ("interrupted",), signals=((0.0, signal.SIGTERM),)),
     Case("gait-sigterm-keeps-finished-walks", {}, ["study", "gait", "--out", "{tmp}/out"], 143,
-         ("wrote",), signals=((5.0, signal.SIGTERM),), kept=True),
+         ("wrote",), signals=((0.0, signal.SIGTERM),), kept=True, after="gait: 1/7 walks"),
     Case("response-sigint-keeps-finished-trials", {},
          ["study", "response", "--insects", "2", "--out", "{tmp}/out"], 130, ("wrote",),
-         signals=((5.0, signal.SIGINT),), kept=True),
+         signals=((0.0, signal.SIGINT),), kept=True, after="response: 3/120 trials"),
     Case("blob-sigterm-keeps-finished-distances", {},
          ["study", "blob", "--frames", "5000", "--out", "{tmp}/out"], 143, ("interrupted",),
-         signals=((4.0, signal.SIGTERM),), kept=True),
+         signals=((0.0, signal.SIGTERM),), kept=True, after="blob: 1/9 distances"),
     Case("imu2d-sigint-keeps-finished-trials", {},
          ["study", "imu2d", "--insects", "1", "--trials", "1", "--out", "{tmp}/out"], 130,
-         ("interrupted",), signals=((6.0, signal.SIGINT),), kept=True),
+         ("interrupted",), signals=((0.0, signal.SIGINT),), kept=True,
+         after="imu2d: 1/1 insects calibrated"),
 ]
 
 
@@ -210,23 +213,39 @@ def _tree(root: Path) -> dict[str, bytes]:
 
 
 def _subprocess(case: Case, args: list[str], tmp: Path) -> tuple[int, str]:
-    """Run the CLI, wait until it is recording (its .partial folder exists, then the first
-    delay), send the signals; return the exit code and stderr + stdout."""
+    """Run the CLI, wait until it is recording (its .partial folder exists, and the progress
+    line ``case.after`` has been printed), then after each delay send its signal; return the
+    exit code and stderr + stdout. Waiting for progress, not for a time, keeps the case the
+    same on a faster machine."""
     def ignore() -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     proc = subprocess.Popen([sys.executable, "-m", "cyborgsim", *args], cwd=REPO_ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=ignore if case.ignore_sigint else None)
+    err_lines: list[str] = []
+    progressed = threading.Event()
+
+    def read_stderr() -> None:
+        for line in proc.stderr:
+            err_lines.append(line)
+            if case.after and case.after in line:
+                progressed.set()
+    reader = threading.Thread(target=read_stderr, daemon=True)
+    reader.start()
     deadline = time.monotonic() + 60
     while not (tmp / "out.partial").exists() and proc.poll() is None \
             and time.monotonic() < deadline:
         time.sleep(0.01)
+    if case.after:
+        assert progressed.wait(timeout=120), f"no {case.after!r} line: {''.join(err_lines)}"
     for delay, signum in case.signals:
         time.sleep(delay)
         if proc.poll() is None:
             proc.send_signal(signum)
-    out, err = proc.communicate(timeout=120)
-    return proc.returncode, err + out
+    out = proc.stdout.read()
+    proc.wait(timeout=120)
+    reader.join(timeout=10)
+    return proc.returncode, "".join(err_lines) + out
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])

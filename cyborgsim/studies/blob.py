@@ -32,6 +32,7 @@ from scipy import ndimage
 
 from controllers.blob import Blob, detect_blob, outdoor_rule, thermal_info_pct
 from cyborgsim.interrupts import signals_deferred
+from cyborgsim.outputs import report_progress
 from cyborgsim.thermal.camera import ThermalCamera, ThermalCameraConfig
 from cyborgsim.thermal.objects import add_thermal_object
 from cyborgsim.thermal.rig import add_camera_rig, set_rig_pose
@@ -176,6 +177,7 @@ def run_blob_study(
                 "outdoor_rule_pass_rate": outdoor / n,
                 "n_frames": n,
             })
+            report_progress("blob", len(rows), len(distances_m), "distances")
     except KeyboardInterrupt:  # keep the finished distances
         interrupted = True
     with signals_deferred():

@@ -28,7 +28,7 @@ from scipy import stats
 from cyborgsim.arenas import InsectArena
 from cyborgsim.cpg import CpgInput
 from cyborgsim.interrupts import signals_deferred
-from cyborgsim.outputs import write_json
+from cyborgsim.outputs import report_progress, write_json
 from cyborgsim.signals import (
     dominant_frequency_hz,
     power_spectrum,
@@ -92,6 +92,7 @@ def run_gait_study(out_dir: Path, frequencies_hz: tuple[float, ...] = DEFAULT_FR
     try:
         for f in frequencies_hz:
             runs.append(walk_at(f, duration_s))
+            report_progress("gait", len(runs), len(frequencies_hz), "walks")
     except KeyboardInterrupt:
         interrupted = True
     with signals_deferred():

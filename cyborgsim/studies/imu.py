@@ -38,7 +38,7 @@ from controllers.schedule import RandomSteering
 from controllers.waypoints import WaypointFollower
 from cyborgsim.insect import InsectProfile, cohort, save_profiles
 from cyborgsim.interrupts import signals_deferred
-from cyborgsim.outputs import write_json
+from cyborgsim.outputs import report_progress, write_json
 from cyborgsim.scenario import SCHEMA, Scenario
 from cyborgsim.schema import validate
 from cyborgsim.simulation import Simulation
@@ -283,6 +283,7 @@ def _study(out_dir: Path, kind: str, n_insects: int, trials: int, seed: int,
             except CalibrationError as err:
                 raise RuntimeError(f"calibration of {profile.name} failed: {err}") from err
             calibrations[profile.name] = calibration
+            report_progress(f"imu{kind}", k + 1, len(profiles), "insects calibrated")
             for name in ("plain", "improved"):
                 profile = profile.with_imu_gain(name, surface, calibration[name]["gain"])
             profiles[k] = profile
@@ -311,6 +312,7 @@ def _study(out_dir: Path, kind: str, n_insects: int, trials: int, seed: int,
                                 "_tracks": tracks,
                                 "estimators": _trial_rows(tracks, truth, dims),
                                 "duration_s": float(truth[-1, 0])})
+                report_progress(f"imu{kind}", len(results), len(profiles) * trials, "trials")
     except KeyboardInterrupt:  # keep the finished trials
         interrupted = True
     with signals_deferred():

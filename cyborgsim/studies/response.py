@@ -35,7 +35,7 @@ from cyborgsim.insect import (
     save_profiles,
 )
 from cyborgsim.interrupts import signals_deferred
-from cyborgsim.outputs import write_json
+from cyborgsim.outputs import report_progress, write_json
 from cyborgsim.world import InsectPlacement, PhysicsWorld
 
 STIMULUS_ON_S = 1.5
@@ -108,6 +108,7 @@ def run_response_study(out_dir: Path, n_insects: int = 4, trials: int = 20,
                                                 profile.natural_speed_trial_sd_mps))
                 row = run_trial(world, brain, channel, natural, REST_BETWEEN_TRIALS_S)
                 rows.append({"insect": profile.name, "trial": trial // len(KINDS), **row})
+                report_progress("response", len(rows), len(profiles) * len(order), "trials")
     except KeyboardInterrupt:
         interrupted = True
     with signals_deferred():
