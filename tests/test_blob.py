@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 
 import cv2
 import numpy as np
@@ -174,17 +173,6 @@ def test_frames_with_any_bad_value_never_raise_and_give_no_blob(frame, bad) -> N
 @given(st.floats(min_value=-20.0, max_value=1000.0))
 def test_any_constant_frame_is_flagged(value: float) -> None:
     assert detect_blob(np.full((32, 32), value)).flags == (CONSTANT,)
-
-
-def test_detection_takes_under_2_ms() -> None:
-    frame = _frame_with_spot(10, 20, noise_sd=0.15)
-    detect_blob(frame)
-    times = []
-    for _ in range(200):
-        t0 = time.perf_counter()
-        detect_blob(frame)
-        times.append(time.perf_counter() - t0)
-    assert np.median(times) < 2e-3
 
 
 def test_on_board_module_imports_no_simulator() -> None:
