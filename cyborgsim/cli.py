@@ -47,8 +47,9 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
     "classifier": ("the shipped human classifier on held-out scenes (other seeds) and on a "
                    "shifted domain, by distance band", {"seed": 0, "scenes": 2000}),
     "fidelity": ("the same controllers, insects and seeds in the physics and the kinematic "
-                 "world: speed, turn rate, coverage, wall share, arrival time",
-                 {"seed": 0, "insects": 3, "minutes": 10.0, "workers": None,
+                 "world (sliding along walls, and with the physics' wall pins): speed, turn "
+                 "rate, stops, coverage, wall share, arrival time",
+                 {"seed": 0, "insects": 3, "trials": 2, "minutes": 10.0, "workers": None,
                   "scheduler": None}),
     "strategies": ("SPEC 7: natural walk and the four Phase I strategies in a 20 m x 20 m "
                    "arena (kinematic world), coverage and search time",
@@ -153,7 +154,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--insects", type=_number(int, 1, 1000), help="insects (cohort size)")
     p.add_argument("--trials", type=_number(int, 1, 10000),
                    help="response: trials per stimulus kind and insect; imu2d/imu3d: trials "
-                        "per insect")
+                        "per insect; fidelity: seeds per insect and behaviour")
     p.add_argument("--duration", type=_number(float, 1.0, 86400.0),
                    help="imu2d/imu3d: longest trial, s")
     p.add_argument("--minutes", type=_number(float, 0.0, 1440.0, exclusive_low=True),
@@ -347,8 +348,8 @@ def _run_exploration_study(name: str, staging: Path, o: dict, runner) -> dict:
         if name == "fidelity":
             from cyborgsim.studies.fidelity import run_fidelity_study
 
-            return run_fidelity_study(staging, o["minutes"], o["insects"], seed=o["seed"],
-                                      config=runner)
+            return run_fidelity_study(staging, o["minutes"], o["insects"], seeds=o["trials"],
+                                      seed=o["seed"], config=runner)
         from cyborgsim.studies.imu_explore import run_imu_explore_study
 
         return run_imu_explore_study(staging, o["insects"], o["trials"], o["minutes"],

@@ -37,12 +37,15 @@ What is approximated, precisely:
 - Insects do not interact (no contact between them); each advances on its own clock.
 - Detection: a target is detected when the thorax comes within ``detection_radius_m``
   (0.5 m) of it (checked along each straight chord of the path).
-
-Known difference (``study fidelity``, 3 m arena, 10 min): away from walls speed, turn rate,
-coverage and arrival times agree within 15 %; at walls they do not -- physics insects
-steered into a wall stay there far longer (wall share 17 % vs 3 %), because their turns and
-runs are obstructed by the contact, while here the body slides and turns freely. The
-kinematic world therefore over-states the progress of strategies that meet walls often.
+- Wall pins (``wall_pin_probability``; default 0: the body always slides along walls and
+  turns freely, as the source's wheeled robot and a real insect do). In the hexapod physics
+  a stimulated turn is a forward arc: with its head at a wall the insect can only turn away
+  from the wall's normal, and one driven into a wall near head-on stays pinned there,
+  stepping, as long as the stimulation goes on (``study fidelity`` measures how often, per
+  stimulated wall contact). With a probability > 0, each new wall contact (the thorax
+  entering ``WALL_CONTACT_BAND_M`` of a wall) made while responding to a stimulation pins
+  the insect with that probability for the rest of the run (no motion, no turning): the
+  physics never released one within a trial.
 """
 
 from __future__ import annotations
@@ -75,6 +78,9 @@ PALP_HEIGHT_M = 0.005
 MAX_SPEED_MPS = 0.239
 MAX_YAW_RATE_RADPS = 6.7
 SAMPLE_PERIOD_S = 0.01
+# A wall contact (for the pins): the thorax within this distance of a wall; at contact it is
+# 1.8-2.5 cm from it (head and legs), so the band is entered only by touching.
+WALL_CONTACT_BAND_M = 0.03
 EPS_S = 1e-9
 
 
@@ -92,11 +98,15 @@ class KinematicParams:
     clearance_m: float = 0.025  # thorax centre to a wall at contact (head and legs)
     detection_radius_m: float = 0.5  # SPEC section 7 target detector
     imu_stream: bool = False
+    wall_pin_probability: float = 0.0  # per stimulated wall contact (see the module notes)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if f.type != "bool" and not (math.isfinite(value) and value > 0):
+            if f.name == "wall_pin_probability":
+                if not 0.0 <= value <= 1.0:
+                    raise ValueError(f"kinematic {f.name} must be in [0, 1], got {value!r}")
+            elif f.type != "bool" and not (math.isfinite(value) and value > 0):
                 raise ValueError(f"kinematic {f.name} must be > 0, got {value!r}")
 
 
@@ -239,6 +249,9 @@ class KinematicInsect:
     target: tuple[float, float] | None = None
     detected_t: float | None = None
     controller_calls: int = 0
+    pin_rng: np.random.Generator | None = None  # draws the wall pins
+    in_contact: bool = False  # the last segment ended within WALL_CONTACT_BAND_M of a wall
+    pinned_t: float | None = None  # when a wall pin held the insect (s), None: free
     path: list[tuple[float, float, float, float]] = dataclasses.field(default_factory=list)
 
 
@@ -269,7 +282,7 @@ class KinematicWorld:
                              f"{self.arena.size_m[0]} x {self.arena.size_m[1]} m arena")
         if behaviour not in ("natural", "steady"):
             raise ValueError(f"behaviour must be 'natural' or 'steady', got {behaviour!r}")
-        seeds = np.random.SeedSequence(seed).spawn(2)
+        seeds = np.random.SeedSequence(seed).spawn(3)
         rng = np.random.default_rng(seeds[0])
         walk = (NaturalWalk(profile, rng, self.natural_params) if behaviour == "natural"
                 else SteadyWalk(profile.natural_speed_mps))
@@ -278,7 +291,8 @@ class KinematicWorld:
             controller.reset()
         insect = KinematicInsect(profile, brain, controller, tracking,
                                  KinematicImu(np.random.default_rng(seeds[1])),
-                                 float(x_m), float(y_m), float(yaw_rad), target=target_m)
+                                 float(x_m), float(y_m), float(yaw_rad), target=target_m,
+                                 pin_rng=np.random.default_rng(seeds[2]))
         insect.path.append((0.0, insect.x, insect.y, insect.yaw))
         self.insects.append(insect)
         return insect
@@ -378,6 +392,8 @@ class KinematicWorld:
     def _move(self, ins: KinematicInsect, dt: float, v: float, w: float,
               d_wall: float) -> None:
         x0, y0, yaw0 = ins.x, ins.y, ins.yaw
+        if ins.pinned_t is not None:
+            v = w = 0.0
         if w != 0.0:
             yaw1 = yaw0 + w * dt
             r = v / w
@@ -398,6 +414,13 @@ class KinematicWorld:
             ins.speed = ((x1 - x0) * cm + (y1 - y0) * sm) / dt
         else:
             ins.speed = 0.0
+        p_pin = self.params.wall_pin_probability
+        if p_pin > 0.0 and ins.pinned_t is None:
+            contact = self.arena.wall_distance_m(x1, y1) < WALL_CONTACT_BAND_M
+            if contact and not ins.in_contact and ins.brain.responding \
+                    and ins.pin_rng.random() < p_pin:
+                ins.pinned_t = ins.t + dt
+            ins.in_contact = contact
         ins.yaw_rate = w
         if ins.target is not None and ins.detected_t is None:
             self._detect(ins, x0, y0, x1 - x0, y1 - y0, dt)

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from controllers.api import Channel, StimulationCommand
 from controllers.exploration import Explorer, ImuPose
 from controllers.localization import ImprovedVarianceEstimator
 from cyborgsim.arenas import Box
@@ -101,7 +102,48 @@ def test_small_strategy_and_fidelity_trials():
     cov = np.array(out["coverage_pct"])
     assert np.all(np.diff(cov) >= 0) and cov[-1] > 0 and out["example_path"]
     m = fidelity.metrics(_path(4, "natural", 2.0), None)
-    assert set(m) == {"speed_mps", "turn_rate_dps", "coverage_pct", "wall_share"}
+    assert set(m) == {"speed_mps", "moving_speed_mps", "stop_share", "turn_rate_dps",
+                      "coverage_pct", "wall_share"}
+    assert 0.0 <= m["stop_share"][0] <= 1.0
+
+
+class _Forward:
+    """Back-to-back forward (both cerci) pulse trains, as a far destination straight ahead."""
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, obs):
+        return StimulationCommand(Channel.BOTH)
+
+
+def _driven_into_wall(p_pin: float, seed: int) -> tuple[np.ndarray, object]:
+    world = KinematicWorld(KinematicArena((1.0, 1.0)), KinematicParams(wall_pin_probability=p_pin))
+    ins = world.add_insect(PROFILE, 0.0, 0.0, 0.3, seed=seed, controller=_Forward())
+    world.run(60.0)
+    return np.array(ins.path), ins
+
+
+def test_a_wall_pin_holds_a_stimulated_insect_at_its_first_contact():
+    path, ins = _driven_into_wall(1.0, 0)
+    assert ins.pinned_t is not None and ins.pinned_t < 30.0
+    after = path[path[:, 0] > ins.pinned_t]
+    assert len(after) > 10 and np.ptp(after[:, 1]) == 0.0 and np.ptp(after[:, 3]) == 0.0
+    assert 0.5 - abs(after[0, 1]) < 0.03  # at the wall x = 0.5 m
+    free, ins = _driven_into_wall(0.0, 0)
+    assert ins.pinned_t is None
+    moved = free[free[:, 0] > 40.0]
+    assert np.ptp(moved[:, 1]) + np.ptp(moved[:, 2]) > 0.05  # slides on along the walls
+
+
+def test_wall_contacts_and_pins_are_counted_from_the_path():
+    t = np.arange(0.0, 200.0, 0.5)
+    x = np.where((t > 10) & (t < 12), 1.49, 0.0)  # a 2 s contact with the wall x = 1.5 m
+    x = np.where(t > 100, -1.48, x)  # a contact from 100 s to the end (> PIN_MIN_S)
+    path = np.column_stack([t, x, np.zeros_like(t), np.zeros_like(t)])
+    got = fidelity.wall_contacts(path)
+    assert got["wall_contacts"] == 2 and got["wall_pins"] == 1
+    assert got["pinned_s"] == pytest.approx(199.5 - 100.5)  # to the last sample
 
 
 def test_bad_input():
@@ -114,6 +156,8 @@ def test_bad_input():
         strategies.run_episode("spiral", 0, 0, 0.01, None)
     with pytest.raises(ValueError, match="must be > 0"):
         KinematicParams(poll_s=0.0)
+    with pytest.raises(ValueError, match=r"must be in \[0, 1\]"):
+        KinematicParams(wall_pin_probability=1.5)
     r = subprocess.run([sys.executable, "-m", "cyborgsim", "study", "strategies", "--hours",
                         "-1"], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "--hours" in r.stderr

@@ -9,12 +9,21 @@ controller); the kinematic one ``cyborgsim.kinematic.KinematicWorld``. The same 
 class, insect profile and seed number are used in both; the random streams cannot coincide
 (the worlds draw at different instants), so distributions are compared, not paths.
 
-Metrics, from each path resampled at 1 s: speed (m/s, per 1 s interval), turn rate (deg/s,
-|heading change| per 1 s), coverage (% of the arena's 10 cm cells crossed by the end, one per
-trial), wall share (share of time with the thorax within ``WALL_BAND_M`` of a wall, one per
-trial) and arrival time (s from each destination's draw to the next, strategies only).
-Per behaviour and pooled: the means in both worlds, the relative difference
-(kinematic - physics) / physics, and a two-sample Mann-Whitney U test (scipy).
+Metrics, from each path resampled at 1 s: speed (m/s, per 1 s interval), moving speed (the
+same over the intervals faster than ``STOP_SPEED_MPS``), turn rate (deg/s, |heading change|
+per 1 s), stop share (share of intervals slower than ``STOP_SPEED_MPS``, one per trial),
+coverage (% of the arena's 10 cm cells crossed by the end, one per trial), wall share
+(share of time with the thorax within ``WALL_BAND_M`` of a wall, one per trial) and arrival
+time (s from each destination's draw to the next, strategies only). Per behaviour and
+pooled: the means in both worlds, the relative difference (kinematic - physics) / physics,
+and a two-sample Mann-Whitney U test (scipy).
+
+Wall pins (see ``cyborgsim.kinematic``): from the full-resolution path, a wall contact is an
+entry of the thorax into ``WALL_CONTACT_BAND_M`` of a wall, and a pin a contact that lasts
+``PIN_MIN_S`` or longer. The pin probability per stimulated contact is measured on the
+physics trials of the strategies (stimulated throughout), and the kinematic trials are run
+twice: with the body sliding along walls (the default world) and with that measured pin
+probability (``kinematic_pin``), each compared with the physics.
 """
 
 from __future__ import annotations
@@ -32,7 +41,7 @@ from scipy import stats
 
 from controllers.exploration import Explorer
 from cyborgsim.insect import LAB_COHORT_SIZE
-from cyborgsim.kinematic import KinematicArena
+from cyborgsim.kinematic import WALL_CONTACT_BAND_M, KinematicArena, KinematicParams
 from cyborgsim.outputs import write_json
 from cyborgsim.studies import coverage
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
@@ -41,7 +50,12 @@ from cyborgsim.studies.strategies import BEHAVIOURS, check_behaviour, run_episod
 ARENA_M = (3.0, 3.0)
 START_M = (0.0, 0.0)
 WALL_BAND_M = 0.06  # wall following holds the thorax ~2.5 cm from the wall
-METRICS = ("speed_mps", "turn_rate_dps", "coverage_pct", "wall_share", "arrival_time_s")
+STOP_SPEED_MPS = 0.002  # slower over 1 s: stopped (a tenth of the natural walking speed)
+PIN_MIN_S = 60.0  # a wall contact this long is a pin (walking along a 3 m wall takes ~2 min,
+# but a stimulated insect is never left at a wall that long by the exploration controller)
+METRICS = ("speed_mps", "moving_speed_mps", "turn_rate_dps", "stop_share", "coverage_pct",
+           "wall_share", "arrival_time_s")
+KINEMATIC_WORLDS = ("kinematic", "kinematic_pin")
 TOLERANCE = 0.15
 
 
@@ -82,10 +96,11 @@ def fidelity_trial(params: dict) -> dict:
     if params["world"] == "physics":
         path, explorer = _physics_path(b, seed, insect, minutes)
     else:
+        kp = KinematicParams(wall_pin_probability=params.get("wall_pin_probability", 0.0))
         _, ins, explorer = run_episode(b, seed, insect, minutes / 60.0, None, ARENA_M,
-                                       START_M)
+                                       START_M, params=kp)
         path = np.array(ins.path)
-    return {**metrics(path, explorer), "cpu_s": time.process_time() - t0,
+    return {**metrics(path, explorer), **wall_contacts(path), "cpu_s": time.process_time() - t0,
             "path": path[np.searchsorted(path[:, 0], np.arange(0.0, path[-1, 0], 2.0)),
                          :3].round(4).tolist()}
 
@@ -98,7 +113,10 @@ def metrics(path: np.ndarray, explorer: Explorer | None) -> dict:
     half = (ARENA_M[0] / 2, ARENA_M[1] / 2)
     wall = np.minimum(half[0] - np.abs(x), half[1] - np.abs(y)) < WALL_BAND_M
     crossed = coverage.first_visits(path, (-half[0], -half[1], half[0], half[1]))
-    out = {"speed_mps": np.hypot(np.diff(x), np.diff(y)).tolist(),
+    speed = np.hypot(np.diff(x), np.diff(y))
+    moving = speed >= STOP_SPEED_MPS
+    out = {"speed_mps": speed.tolist(), "moving_speed_mps": speed[moving].tolist(),
+           "stop_share": [float(1.0 - moving.mean())],
            "turn_rate_dps": np.degrees(np.abs(np.diff(yaw))).tolist(),
            "coverage_pct": [float(coverage.coverage_pct(crossed, np.array([t[-1]]))[0])],
            "wall_share": [float(wall.mean())]}
@@ -106,6 +124,19 @@ def metrics(path: np.ndarray, explorer: Explorer | None) -> dict:
         times = [d[0] for d in explorer.destinations]
         out["arrival_time_s"] = np.diff(times).tolist()
     return out
+
+
+def wall_contacts(path: np.ndarray) -> dict:
+    """Wall contacts and pins of one full-resolution path (rows t, x, y, yaw)."""
+    half = (ARENA_M[0] / 2, ARENA_M[1] / 2)
+    t = path[:, 0]
+    band = np.minimum(half[0] - np.abs(path[:, 1]), half[1] - np.abs(path[:, 2])) \
+        < WALL_CONTACT_BAND_M
+    edges = np.diff(np.r_[0, band.astype(np.int8), 0])
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    lasted = t[np.minimum(ends, len(t) - 1)] - t[starts]
+    return {"wall_contacts": len(starts), "wall_pins": int(np.sum(lasted >= PIN_MIN_S)),
+            "pinned_s": float(lasted[lasted >= PIN_MIN_S].sum())}
 
 
 def _compare(phys: list[float], kin: list[float]) -> dict:
@@ -124,42 +155,81 @@ def _compare(phys: list[float], kin: list[float]) -> dict:
 def run_fidelity_study(out_dir: Path, minutes: float = 10.0, insects: int = 3, seeds: int = 1,
                        seed: int = 0, config: RunnerConfig | None = None,
                        behaviours: tuple[str, ...] = BEHAVIOURS) -> dict:
+    """Run both worlds (then the pinned kinematic world with the pin probability measured
+    on the physics); write summary.json, paths.png and distributions.png."""
     for b in behaviours:
         check_behaviour(b)
     if not KinematicArena(ARENA_M).contains(*START_M):
         raise ValueError(f"start {START_M} m is outside the {ARENA_M} m arena")
-    jobs = [Trial(f"{w}-{b}-i{k}-s{s}", {"world": w, "behaviour": b, "insect": k % LAB_COHORT_SIZE,
-                                         "seed": seed * 1000 + 10 * k + s, "minutes": minutes})
-            for w in ("physics", "kinematic") for b in behaviours for k in range(insects)
-            for s in range(seeds)]
+    config = config or RunnerConfig()
+
+    def jobs_of(worlds: tuple[str, ...], extra: dict) -> list[Trial]:
+        return [Trial(f"{w}-{b}-i{k}-s{s}", {"world": w, "behaviour": b,
+                                              "insect": k % LAB_COHORT_SIZE,
+                                              "seed": seed * 1000 + 10 * k + s,
+                                              "minutes": minutes, **extra})
+                for w in worlds for b in behaviours for k in range(insects)
+                for s in range(seeds)]
+
     t0 = time.perf_counter()
-    done = run_trials(fidelity_trial, jobs, out_dir / "trials", config or RunnerConfig(),
-                      desc="fidelity")
-    res = done.results
+    jobs = jobs_of(("physics", "kinematic"), {})
+    done = run_trials(fidelity_trial, jobs, out_dir / "trials", config, desc="fidelity")
+    res = dict(done.results)
+    stimulated = [res[j.key] for j in jobs if j.key in res and j.params["world"] == "physics"
+                  and j.params["behaviour"] != "natural"]
+    contacts = sum(r["wall_contacts"] for r in stimulated)
+    pins = sum(r["wall_pins"] for r in stimulated)
+    p_pin = pins / contacts if contacts else 0.0
+    interrupted = done.interrupted
+    runners = {"physics_and_kinematic": done.summary()}
+    if not interrupted:
+        pinned_jobs = jobs_of(("kinematic_pin",), {"wall_pin_probability": p_pin})
+        done_pin = run_trials(fidelity_trial, pinned_jobs, out_dir / "trials", config,
+                              desc="fidelity (pins)")
+        res.update(done_pin.results)
+        jobs += pinned_jobs
+        interrupted = done_pin.interrupted
+        runners["kinematic_pin"] = done_pin.summary()
+
+    def values(w: str, b: str | None, m: str) -> list[float]:
+        return [v for j in jobs if j.key in res and j.params["world"] == w
+                and (b is None or j.params["behaviour"] == b) for v in res[j.key].get(m, [])]
+
+    def compare_all(b: str | None) -> dict:
+        entry = {}
+        for m in METRICS:
+            phys = values("physics", b, m)
+            if phys:
+                entry[m] = {w: _compare(phys, values(w, b, m)) for w in KINEMATIC_WORLDS
+                            if values(w, b, m)}
+        return entry
+
+    def pin_counts(w: str) -> dict:
+        rs = [res[j.key] for j in jobs if j.key in res and j.params["world"] == w
+              and j.params["behaviour"] != "natural"]
+        c, n = sum(r["wall_contacts"] for r in rs), sum(r["wall_pins"] for r in rs)
+        return {"stimulated_wall_contacts": c, "pins": n,
+                "pins_per_contact": n / c if c else None, "trials": len(rs),
+                "trials_with_a_pin": sum(r["wall_pins"] > 0 for r in rs),
+                "pinned_share_of_time": (sum(r["pinned_s"] for r in rs)
+                                         / (len(rs) * minutes * 60.0)) if rs else None}
+
     summary: dict = {
         "protocol": {"arena_m": list(ARENA_M), "start_m": list(START_M), "minutes": minutes,
                      "insects": insects, "seeds_per_insect": seeds, "seed": seed,
-                     "wall_band_m": WALL_BAND_M, "test": "two-sample Mann-Whitney U",
-                     "resample_s": 1.0},
-        "runner": done.summary(), "study_wall_clock_s": time.perf_counter() - t0,
-        "behaviours": {}, "pooled": {}}
-    pooled: dict = {m: {"physics": [], "kinematic": []} for m in METRICS}
-    for b in behaviours:
-        entry = {}
-        for m in METRICS:
-            vals = {w: [v for j in jobs if j.key in res and j.params["world"] == w
-                        and j.params["behaviour"] == b for v in res[j.key].get(m, [])]
-                    for w in ("physics", "kinematic")}
-            if vals["physics"] or vals["kinematic"]:
-                entry[m] = _compare(vals["physics"], vals["kinematic"])
-                for w in vals:
-                    pooled[m][w].extend(vals[w])
-        summary["behaviours"][b] = entry
-    summary["pooled"] = {m: _compare(v["physics"], v["kinematic"]) for m, v in pooled.items()}
-    summary["cpu_s_per_trial"] = {w: float(np.mean([res[j.key]["cpu_s"] for j in jobs
-                                                    if j.key in res and j.params["world"] == w]))
-                                  for w in ("physics", "kinematic")}
-    if done.interrupted:
+                     "wall_band_m": WALL_BAND_M, "stop_speed_mps": STOP_SPEED_MPS,
+                     "wall_contact_band_m": WALL_CONTACT_BAND_M, "pin_min_s": PIN_MIN_S,
+                     "test": "two-sample Mann-Whitney U", "resample_s": 1.0},
+        "wall_pin_probability_measured": p_pin,
+        "wall_pins": {w: pin_counts(w) for w in ("physics", *KINEMATIC_WORLDS)},
+        "runner": runners, "study_wall_clock_s": time.perf_counter() - t0,
+        "behaviours": {b: compare_all(b) for b in behaviours},
+        "pooled": compare_all(None)}
+    summary["cpu_s_per_trial"] = {
+        w: float(np.mean(cpu)) for w in ("physics", *KINEMATIC_WORLDS)
+        if (cpu := [res[j.key]["cpu_s"] for j in jobs if j.key in res
+                    and j.params["world"] == w])}
+    if interrupted:
         summary["interrupted"] = True
     write_json(out_dir / "summary.json", summary)
     _plot(out_dir, jobs, res, behaviours)
@@ -167,11 +237,12 @@ def run_fidelity_study(out_dir: Path, minutes: float = 10.0, insects: int = 3, s
 
 
 def _plot(out_dir: Path, jobs: list[Trial], res: dict, behaviours: tuple[str, ...]) -> None:
-    fig, axes = plt.subplots(2, len(behaviours), figsize=(3.0 * len(behaviours), 6.0),
-                             squeeze=False)
+    worlds = ("physics", *KINEMATIC_WORLDS)
+    fig, axes = plt.subplots(len(worlds), len(behaviours),
+                             figsize=(3.0 * len(behaviours), 3.0 * len(worlds)), squeeze=False)
     half = (ARENA_M[0] / 2, ARENA_M[1] / 2)
     for col, b in enumerate(behaviours):
-        for row, w in enumerate(("physics", "kinematic")):
+        for row, w in enumerate(worlds):
             ax = axes[row, col]
             ex = [res[j.key] for j in jobs if j.key in res and j.params["world"] == w
                   and j.params["behaviour"] == b]
@@ -188,7 +259,7 @@ def _plot(out_dir: Path, jobs: list[Trial], res: dict, behaviours: tuple[str, ..
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, m, label in ((axes[0], "speed_mps", "speed (m/s, 1 s)"),
                          (axes[1], "turn_rate_dps", "turn rate (deg/s, 1 s)")):
-        for w in ("physics", "kinematic"):
+        for w in worlds:
             v = [x for j in jobs if j.key in res and j.params["world"] == w
                  for x in res[j.key][m]]
             if v:
