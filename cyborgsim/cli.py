@@ -53,8 +53,8 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
                   "scheduler": None}),
     "strategies": ("SPEC 7: natural walk and the four Phase I strategies in a 20 m x 20 m "
                    "arena (kinematic world), coverage and search time",
-                   {"seed": 0, "trials": 30, "hours": 24.0, "workers": None,
-                    "scheduler": None}),
+                   {"seed": 0, "trials": 30, "hours": 24.0, "wall_pin_probability": 0.0,
+                    "workers": None, "scheduler": None}),
     "search": ("SPEC 9 human search (three-phase explorer), one trial per seed: success, time to "
                "find, false alarms, victim error, warm-air patches",
                {"seed": 0, "trials": 20, "scenario": "indoor", "workers": None,
@@ -65,7 +65,8 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
                                               "scheduler": None}),
 }
 STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "workers", "scheduler",
-                 "frames", "variant", "mode", "oven_c", "scenes", "hours", "scenario")
+                 "frames", "variant", "mode", "oven_c", "scenes", "hours", "scenario",
+                 "wall_pin_probability")
 # Studies whose trials run on cyborgsim.studies.runner: --workers, --scheduler, resumable --out.
 RUNNER_STUDIES = ("natural", "wallbox", "oven", "steering", "fidelity", "strategies",
                   "imu-explore", "search")
@@ -170,6 +171,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="blob: noisy frames per distance")
     p.add_argument("--hours", type=_number(float, 0.0, 240.0, exclusive_low=True),
                    help="strategies: simulated hours per trial")
+    p.add_argument("--wall-pin-probability", type=_number(float, 0.0, 1.0),
+                   help="strategies: the kinematic world's wall pins, per stimulated wall "
+                        "contact (default 0: the body slides; study fidelity measures the "
+                        "hexapod's)")
     p.add_argument("--scenario", help="search: the search scenario (indoor, outdoor or a .toml)")
     p.add_argument("--scenes", type=_number(int, 10, 1000000),
                    help="classifier: held-out scenes (the shifted domain gets half as many)")
@@ -344,7 +349,8 @@ def _run_exploration_study(name: str, staging: Path, o: dict, runner) -> dict:
         if name == "strategies":
             from cyborgsim.studies.strategies import run_strategy_study
 
-            return run_strategy_study(staging, o["trials"], o["hours"], o["seed"], runner)
+            return run_strategy_study(staging, o["trials"], o["hours"], o["seed"], runner,
+                                      wall_pin_probability=o["wall_pin_probability"])
         if name == "fidelity":
             from cyborgsim.studies.fidelity import run_fidelity_study
 

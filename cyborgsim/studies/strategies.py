@@ -76,16 +76,19 @@ def run_episode(behaviour: str, seed: int, insect: int, hours: float,
 
 def strategy_trial(params: dict) -> dict:
     """One seed of both scenarios (runner function): params behaviour, seed, insect, hours,
-    example, arena_m, start_m, target_m."""
+    example, arena_m, start_m, target_m, wall_pin_probability."""
     t0 = time.process_time()
     world, ins, _ = run_episode(params["behaviour"], params["seed"], params["insect"],
                                 params["hours"], tuple(params["target_m"]),
                                 tuple(params["arena_m"]), tuple(params["start_m"]),
+                                KinematicParams(wall_pin_probability=params.get(
+                                    "wall_pin_probability", 0.0)),
                                 stop_on_detection=False)
     path = np.array(ins.path)
     out = {"detected_s": ins.detected_t, "end_s": float(path[-1, 0]),
            "distance_m": float(np.hypot(np.diff(path[:, 1]), np.diff(path[:, 2])).sum()),
-           "events": len(path), "controller_calls": ins.controller_calls}
+           "events": len(path), "controller_calls": ins.controller_calls,
+           "pinned_t_s": ins.pinned_t}
     crossed = coverage.first_visits(path, world.arena.bounds_m())
     end = params["hours"] * 3600.0
     times = np.append(np.arange(0.0, end - 1e-6, CURVE_STEP_S), end)
@@ -112,12 +115,15 @@ def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, see
                        config: RunnerConfig | None = None,
                        behaviours: tuple[str, ...] = BEHAVIOURS,
                        start_m: tuple[float, float] = START_M,
-                       target_m: tuple[float, float] = TARGET_M) -> dict:
-    """SPEC section 7 study; writes summary.json and plots into out_dir."""
+                       target_m: tuple[float, float] = TARGET_M,
+                       wall_pin_probability: float = 0.0) -> dict:
+    """SPEC section 7 study; writes summary.json and plots into out_dir. wall_pin_probability:
+    the kinematic world's wall pins (0: none; see ``cyborgsim.kinematic``)."""
     for b in behaviours:
         check_behaviour(b)
     if not (trials >= 1 and hours > 0):
         raise ValueError(f"need trials >= 1 and hours > 0, got {trials}, {hours}")
+    KinematicParams(wall_pin_probability=wall_pin_probability)  # checks it
     arena = KinematicArena(ARENA_M)
     for name, point in (("start", start_m), ("target", target_m)):
         if not arena.contains(*point):
@@ -125,7 +131,8 @@ def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, see
     jobs = [Trial(f"{b}-{k:03d}", {
         "behaviour": b, "seed": seed * 100000 + k, "insect": k % LAB_COHORT_SIZE,
         "hours": hours, "example": k == 0, "arena_m": list(ARENA_M), "start_m": list(start_m),
-        "target_m": list(target_m)}) for k in range(trials) for b in behaviours]
+        "target_m": list(target_m), "wall_pin_probability": wall_pin_probability})
+        for k in range(trials) for b in behaviours]
     # Seed by seed across behaviours, so an interrupted study has every behaviour alike.
     t0 = time.perf_counter()
     done = run_trials(strategy_trial, jobs, out_dir / "trials", config or RunnerConfig(),
@@ -138,6 +145,7 @@ def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, see
                      "hours": hours, "trials_per_behaviour_and_scenario": trials,
                      "scenarios": "one run per seed serves both (the target is passive)",
                      "seed": seed, "world": "kinematic (cyborgsim.kinematic)",
+                     "wall_pin_probability": wall_pin_probability,
                      "coverage": "share of 10 cm cells whose centre came within 0.5 m of the "
                                  "insect (detector swept); cell_coverage: 10 cm cells crossed",
                      "pose": "tracking (as the source's robot)", "navigator":
@@ -161,12 +169,32 @@ def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, see
         entry["distance_m_per_h"] = _mean_sd([c["distance_m"] / (c["end_s"] / 3600.0)
                                               for c in cov])
         entry["cpu_s_per_trial"] = _mean_sd([r["cpu_s"] for r in cov])
+        pinned = [r["pinned_t_s"] / 3600.0 for r in cov if r.get("pinned_t_s") is not None]
+        entry["pinned_trials"] = len(pinned)
+        entry["pinned_after_h"] = _mean_sd(pinned)
         summary["behaviours"][b] = entry
+    summary["ranking"] = _ranking(summary["behaviours"], hours)
     if done.interrupted:
         summary["interrupted"] = True
     write_json(out_dir / "summary.json", summary)
     _plot(out_dir, jobs, res, behaviours, hours, start_m, target_m)
     return summary
+
+
+def _ranking(behaviours: dict, hours: float) -> dict:
+    """Behaviours best first: by mean coverage at the last reported hour, and by success
+    rate then mean search time."""
+    last = max((h for h in REPORT_HOURS if h <= hours + 1e-9), default=None)
+    out = {}
+    if last is not None:
+        cov = {b: e["coverage_pct_at_h"].get(str(last), {}).get("mean")
+               for b, e in behaviours.items()}
+        out[f"by_coverage_at_{last}h"] = sorted((b for b in cov if cov[b] is not None),
+                                                key=lambda b: -cov[b])
+    out["by_success_then_search_time"] = sorted(
+        behaviours, key=lambda b: (-(behaviours[b]["success_rate"] or 0.0),
+                                   behaviours[b]["search_time_min"].get("mean") or math.inf))
+    return out
 
 
 def _plot(out_dir: Path, jobs: list[Trial], res: dict, behaviours: tuple[str, ...],
