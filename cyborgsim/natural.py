@@ -231,6 +231,14 @@ class NaturalWalk:
         self.wall_side = 0
         self._start_walk(wall=False)
 
+    def blocked(self, angle_rad: float) -> None:
+        """Something blocks the way (the experimenter's hand, cyborgsim.experimenter): the
+        current segment is dropped and the insect turns by angle_rad (+ counter-clockwise) as
+        it makes its own turns, then decides (stop or walk) as after any turn. Not a free turn:
+        neither logged in ``drawn`` nor counted for turn persistence."""
+        self.wall_side = 0
+        self._start_turn(State.TURN, angle_rad)
+
     def step(self, body: BodyState) -> MotorGoal:
         """Advance the machine by the time since the last call; the locomotion goal now."""
         dt = 0.0 if self._last_t is None else max(0.0, body.t_s - self._last_t)

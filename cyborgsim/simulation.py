@@ -1,7 +1,8 @@
 """A scenario brought to life: physics world, sensors, the insects' brains and the backpacks.
 
 Per 10 ms control period, for each insect:
-  brain (behaviour + stimulation response + motor control) -> CPG input -> physics
+  [experimenter's hand (world side, optional): may block the insect's way]
+  -> brain (behaviour + stimulation response + motor control) -> CPG input -> physics
   -> IMU sample -> Observation -> backpack controller -> stimulation command -> brain.
 The backpack sees only the Observation: IMU samples, thermal frames from its camera (at the
 camera's frame rate), and the tracking pose where the scenario enables external tracking.
@@ -19,6 +20,7 @@ from controllers.thermal_nav import ImuNavigator, ThermalNavParams, TrackingNavi
 from controllers.waypoints import WaypointFollower, WaypointParams
 from cyborgsim.brain import Behaviour, InsectBrain, SteadyWalk
 from cyborgsim.cpg import CpgInput
+from cyborgsim.experimenter import GuidingHand
 from cyborgsim.imu import IdealImu, ImuParams, MemsImu
 from cyborgsim.insect import InsectProfile
 from cyborgsim.scenario import Scenario
@@ -84,6 +86,7 @@ class InsectRig:
     controller: Controller | None
     tracking: bool
     camera: ThermalCamera | None = None
+    experimenter: GuidingHand | None = None  # world side: the backpack never sees it
     observation: Observation | None = None
     delivered: int = 0
     frames: list[tuple[float, np.ndarray]] = dataclasses.field(default_factory=list)
@@ -93,9 +96,11 @@ class Simulation:
     """Physics world plus, per insect, an IMU, a brain and a backpack controller."""
 
     def __init__(self, scenario: Scenario, controllers: list[Controller | None] | None = None,
-                 settle_s: float = SETTLE_S, profiles: list[InsectProfile] | None = None):
+                 settle_s: float = SETTLE_S, profiles: list[InsectProfile] | None = None,
+                 experimenters: list[GuidingHand | None] | None = None):
         """controllers: one per insect instead of the scenario's; profiles: the insects'
-        individuals instead of the scenario's (e.g. with calibrated IMU gains)."""
+        individuals instead of the scenario's (e.g. with calibrated IMU gains);
+        experimenters: per insect, a hand that guides it (cyborgsim.experimenter) or None."""
         self.scenario = scenario
         where = str(scenario.path)
         imu_cfg = scenario.data["imu"]
@@ -129,8 +134,11 @@ class Simulation:
                                        camera_config, backend=thermal["backend"],
                                        rng=np.random.default_rng(seeds[3 * i + 2]),
                                        camera_seed=scenario.seed * 1000 + i)
+            hand = experimenters[i] if experimenters is not None else None
+            if hand is not None and brain is None:
+                raise ValueError(f"insect {i}: a guiding hand needs drive 'insect'")
             self.rigs.append(InsectRig(imu, brain, CpgInput(**cfg["cpg"]), controller,
-                                       cfg["tracking"], camera))
+                                       cfg["tracking"], camera, hand))
 
     @property
     def time_s(self) -> float:
@@ -146,7 +154,10 @@ class Simulation:
         dt = w.control_timestep_s
         for i, rig in enumerate(self.rigs):
             if rig.brain is not None:
-                rig.cpg_input = rig.brain.step(w.body_state(i), dt)
+                body = w.body_state(i)
+                if rig.experimenter is not None:
+                    rig.experimenter.step(body, rig.brain)
+                rig.cpg_input = rig.brain.step(body, dt)
         w.step([rig.cpg_input for rig in self.rigs])
         t = w.time_s
         samples = []
