@@ -34,10 +34,15 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
                 {"seed": 0, "minutes": 10.0, "insects": 5, "workers": None, "scheduler": None}),
     "blob": ("blob-detection accuracy and thermal information vs distance",
              {"seed": 0, "frames": 200}),
-    "imu2d": ("IMU-only localization error on a flat 8 m x 12 m arena",
-              {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0}),
-    "imu3d": ("IMU-only localization error with a 7.9 deg slope",
-              {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0}),
+    "imu2d": ("IMU-only localization error on a flat 8 m x 12 m arena (natural: free walking, "
+              "no stimulation, as in the source; stimulated: random stimulation bursts)",
+              {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0,
+               "protocol": "natural"}),
+    "imu3d": ("IMU-only localization error with a 7.9 deg slope (guided: natural walking kept "
+              "on the path by the experimenter's hand, as in the source; stimulated: steered "
+              "through the waypoints by stimulation)",
+              {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0,
+               "protocol": "guided"}),
     "oven": ("SPEC 3 oven experiment: thermal-source navigation with tracking (variant A) or "
              "the IMU (variant B)",
              {"seed": 0, "insects": 3, "trials": None, "variant": "tracking",
@@ -64,7 +69,10 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
                                               "scheduler": None}),
 }
 STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "workers", "scheduler",
-                 "frames", "variant", "mode", "oven_c", "scenes", "hours", "scenario")
+                 "frames", "variant", "mode", "oven_c", "scenes", "hours", "scenario",
+                 "protocol")
+# The --protocol values each study that takes it accepts (its default first).
+PROTOCOLS = {"imu2d": ("natural", "stimulated"), "imu3d": ("guided", "stimulated")}
 # Studies whose trials run on cyborgsim.studies.runner: --workers, --scheduler, resumable --out.
 RUNNER_STUDIES = ("natural", "wallbox", "oven", "steering", "fidelity", "strategies",
                   "imu-explore", "search")
@@ -175,6 +183,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--variant", choices=("tracking", "imu", "both"),
                    help="oven: navigation variant (both: same insects and seeds, side by side)")
     p.add_argument("--mode", choices=("plain", "predictive"), help="oven: steering rule")
+    p.add_argument("--protocol", metavar="NAME",
+                   help="imu2d: natural or stimulated; imu3d: guided or stimulated")
     p.add_argument("--oven-c", type=_number(float, 28.0, 50.0),
                    help="oven: oven surface temperature, C (SPEC 3: 28-50)")
     p = sub.add_parser("train", help="train an on-board model (classifier: the human check)")
@@ -218,6 +228,10 @@ def _study_options(args: argparse.Namespace) -> dict[str, object]:
             "no options besides --out"
         raise ScenarioError(f"study {args.name} does not take --{refused[0].replace('_', '-')}; "
                             f"it takes: {takes}")
+    protocol = given.get("protocol")
+    if protocol is not None and protocol not in PROTOCOLS[args.name]:
+        raise ScenarioError(f"--protocol {protocol!r} is not a protocol of study {args.name}; "
+                            f"allowed: {', '.join(PROTOCOLS[args.name])}")
     return {**defaults, **given}
 
 
@@ -266,7 +280,8 @@ def _run_study(args: argparse.Namespace) -> dict:
             from cyborgsim.studies import imu
 
             run = imu.run_imu2d_study if args.name == "imu2d" else imu.run_imu3d_study
-            summary = run(staging, o["insects"], o["trials"], o["seed"], o["duration"])
+            summary = run(staging, o["insects"], o["trials"], o["seed"], o["duration"],
+                          o["protocol"])
         elif args.name == "classifier":
             from cyborgsim.studies.classifier import run_classifier_study
 

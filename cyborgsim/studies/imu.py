@@ -8,14 +8,21 @@ true thorax pose while the insect walks; the three on-board estimators (plain, i
 double integration) are fed the same samples from the known start pose, and their position is
 compared with the truth against the distance travelled.
 
-2D trial: 5 min in an 8 m x 12 m arena with low obstacles (3-5 mm boxes the insect climbs),
-natural walking interrupted by random bursts of stimuli (steered segments).
-3D trial: up a 7.9 deg foam slope and along it, steered through waypoints by the tracking-based
-follower (the lab steers; the estimators never see the tracking).
+2D trial: 5 min in an 8 m x 12 m arena with low obstacles (3-5 mm boxes the insect climbs).
+Protocol ``natural`` (default, the source's): free natural walking, no stimulation and no
+backpack program issuing commands. ``stimulated``: natural walking interrupted by random bursts
+of stimuli (controllers/schedule.py, steered segments).
+3D trial: up a 7.9 deg foam slope along a path through four waypoints, lateral offsets drawn
+per trial. Protocol ``guided`` (default, the source's): the insect walks naturally and the
+experimenter's hand (cyborgsim/experimenter.py, world side) blocks it when it strays from the
+path or heads away, so it turns by itself; no stimulation. ``stimulated``: steered through the
+waypoints by the tracking-based follower (the lab steers; the estimators never see the
+tracking). Either 3D trial ends at the path's end (within 10 cm) or at the duration.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from pathlib import Path
@@ -36,6 +43,7 @@ from controllers.localization import (
 )
 from controllers.schedule import RandomSteering
 from controllers.waypoints import WaypointFollower
+from cyborgsim.experimenter import GuidingHand, HandParams
 from cyborgsim.insect import InsectProfile, cohort, save_profiles
 from cyborgsim.interrupts import signals_deferred
 from cyborgsim.outputs import report_progress, write_json
@@ -44,6 +52,7 @@ from cyborgsim.schema import validate
 from cyborgsim.simulation import Simulation
 
 ESTIMATORS = ("plain", "improved", "double_integration")
+PROTOCOLS = {"2d": ("natural", "stimulated"), "3d": ("guided", "stimulated")}  # default first
 ARENA_2D_M = (8.0, 12.0)
 RAMP = {"x_start_m": -1.5, "y_center_m": 0.0, "length_m": 4.0, "width_m": 1.2,
         "incline_deg": 7.9}
@@ -74,9 +83,12 @@ def _insect(profile_index: int, x: float, y: float, yaw_deg: float, behaviour: s
             "profile": profile_index, "behaviour": behaviour, "tracking": tracking}
 
 
-def record(scenario: Scenario, controller=None) -> tuple[list[ImuSample], np.ndarray]:
-    """Run a one-insect scenario; return its IMU samples and the true (t, x, y, z, pitch)."""
-    sim = Simulation(scenario, controllers=[controller])
+def record(scenario: Scenario, controller=None, hand: GuidingHand | None = None
+           ) -> tuple[list[ImuSample], np.ndarray, int]:
+    """Run a one-insect scenario (with a backpack controller and/or the experimenter's guiding
+    hand, or neither); return its IMU samples, the true (t, x, y, z, pitch) and the number of
+    stimuli delivered. Ends early when the controller or the hand is done."""
+    sim = Simulation(scenario, controllers=[controller], experimenters=[hand])
     n = round(scenario.duration_s / sim.world.control_timestep_s)
     samples, truth = [], np.zeros((n + 1, 5))
     x, y, z, _, pitch, _ = sim.true_pose(0)
@@ -86,9 +98,9 @@ def record(scenario: Scenario, controller=None) -> tuple[list[ImuSample], np.nda
         samples.append(sim.step()[0])
         x, y, z, _, pitch, _ = sim.true_pose(0)
         truth[k] = (sim.time_s, x, y, z, pitch)
-        if getattr(controller, "done", False):
+        if getattr(controller, "done", False) or (hand is not None and hand.done):
             break
-    return samples, truth[:k + 1]
+    return samples, truth[:k + 1], sim.rigs[0].delivered
 
 
 def path_length_m(truth: np.ndarray, dims: int = 2, stride: int = 10) -> float:
@@ -119,7 +131,7 @@ def calibrate(profile_index: int, seed: int, surface: str) -> dict:
         if surface == "slope":
             data["arena"]["ramp"] = dict(RAMP, length_m=6.0)
             data["arena"]["size_m"] = [8.0, 8.0]
-        samples, truth = record(_scenario(f"calibration {surface}", data))
+        samples, truth, _ = record(_scenario(f"calibration {surface}", data))
         skip = round(WALK_IN_S / 0.01)
         runs[label] = samples[skip:], truth[skip:]
     samples, truth = runs["calibration"]
@@ -270,8 +282,34 @@ def _plot(out_dir: Path, trials: list[dict], dims: int, reference_pct: float,
     plt.close(fig)
 
 
+def _trial(kind: str, protocol: str, k: int, seed: int, trial_seed: int, duration_s: float
+           ) -> tuple[Scenario, RandomSteering | WaypointFollower | None, GuidingHand | None]:
+    """One trial's scenario, backpack controller (stimulated protocols) and guiding hand
+    (guided protocol)."""
+    rng = np.random.default_rng(trial_seed)
+    if kind == "2d":
+        data = {"name": "imu2d", "duration_s": duration_s, "seed": trial_seed,
+                "arena": {"size_m": list(ARENA_2D_M), "boxes": _obstacles(seed)},
+                "insects": [_insect(k, 0.0, 0.0, float(rng.uniform(0, 360)), "natural")]}
+        controller = RandomSteering(trial_seed) if protocol == "stimulated" else None
+        return _scenario("imu2d", data), controller, None
+    x0 = RAMP["x_start_m"] - 0.3
+    stimulated = protocol == "stimulated"
+    data = {"name": "imu3d", "duration_s": duration_s, "seed": trial_seed,
+            "arena": {"size_m": [8.0, 4.0], "ramp": dict(RAMP)},
+            "insects": [_insect(k, x0, 0.0, 0.0, "natural", tracking=stimulated)]}
+    lateral = float(rng.uniform(0.2, 0.4))
+    waypoints = [(-0.8, 0.0), (0.2, lateral), (1.2, -lateral), (2.2, 0.0)]
+    if stimulated:
+        return _scenario("imu3d", data), WaypointFollower(waypoints), None
+    return _scenario("imu3d", data), None, GuidingHand([(x0, 0.0), *waypoints])
+
+
 def _study(out_dir: Path, kind: str, n_insects: int, trials: int, seed: int,
-           duration_s: float) -> dict:
+           duration_s: float, protocol: str) -> dict:
+    if protocol not in PROTOCOLS[kind]:
+        raise ValueError(f"imu{kind}: unknown protocol {protocol!r}; allowed: "
+                         f"{', '.join(PROTOCOLS[kind])}")
     profiles: list[InsectProfile] = cohort(n_insects, seed)
     surface = "floor" if kind == "2d" else "slope"
     calibrations, results = {}, []
@@ -289,47 +327,56 @@ def _study(out_dir: Path, kind: str, n_insects: int, trials: int, seed: int,
             profiles[k] = profile
             for trial in range(trials):
                 trial_seed = seed * 1000 + 10 * k + trial
-                rng = np.random.default_rng(trial_seed)
-                if kind == "2d":
-                    data = {"name": "imu2d", "duration_s": duration_s, "seed": trial_seed,
-                            "arena": {"size_m": list(ARENA_2D_M), "boxes": _obstacles(seed)},
-                            "insects": [_insect(k, 0.0, 0.0, float(rng.uniform(0, 360)),
-                                                "natural")]}
-                    controller = RandomSteering(trial_seed)
-                else:
-                    x0 = RAMP["x_start_m"] - 0.3
-                    data = {"name": "imu3d", "duration_s": duration_s, "seed": trial_seed,
-                            "arena": {"size_m": [8.0, 4.0], "ramp": dict(RAMP)},
-                            "insects": [_insect(k, x0, 0.0, 0.0, "natural", tracking=True)]}
-                    lateral = float(rng.uniform(0.2, 0.4))
-                    controller = WaypointFollower([(-0.8, 0.0), (0.2, lateral), (1.2, -lateral),
-                                                   (2.2, 0.0)])
-                samples, truth = record(_scenario(f"imu{kind}", data), controller)
+                scenario, controller, hand = _trial(kind, protocol, k, seed, trial_seed,
+                                                    duration_s)
+                samples, truth, stimuli = record(scenario, controller, hand)
                 mode = "2d" if kind == "2d" else "3d"
                 tracks = run_estimators(samples, truth, calibration, mode)
                 dims = 2 if kind == "2d" else 3
-                results.append({"insect": profile.name, "trial": trial, "_truth": truth,
-                                "_tracks": tracks,
-                                "estimators": _trial_rows(tracks, truth, dims),
-                                "duration_s": float(truth[-1, 0])})
+                row = {"insect": profile.name, "trial": trial, "_truth": truth,
+                       "_tracks": tracks, "estimators": _trial_rows(tracks, truth, dims),
+                       "duration_s": float(truth[-1, 0]), "stimuli_delivered": stimuli}
+                if hand is not None:
+                    row["hand_blocks"] = hand.blocks
+                    row["path_end_reached"] = hand.done
+                    row["max_path_offset_m"] = max(
+                        abs(hand.locate(x, y)[1]) for x, y in truth[::10, 1:3])
+                results.append(row)
                 report_progress(f"imu{kind}", len(results), len(profiles) * trials, "trials")
     except KeyboardInterrupt:  # keep the finished trials
         interrupted = True
     with signals_deferred():
-        return _write(out_dir, kind, n_insects, trials, duration_s, profiles, calibrations,
-                      results, interrupted)
+        return _write(out_dir, kind, protocol, n_insects, trials, duration_s, profiles,
+                      calibrations, results, interrupted)
 
 
-def _write(out_dir: Path, kind: str, n_insects: int, trials: int, duration_s: float,
-           profiles: list[InsectProfile], calibrations: dict, results: list[dict],
-           interrupted: bool) -> dict:
+PROTOCOL_TEXT = {
+    ("2d", "natural"): "free natural walking, no stimulation (the source's 2D protocol)",
+    ("2d", "stimulated"): "natural walking interrupted by random stimulation bursts "
+                          "(controllers/schedule.py RandomSteering)",
+    ("3d", "guided"): "natural walking kept on the path by the experimenter's hand, no "
+                      "stimulation (the source's 3D protocol; cyborgsim/experimenter.py)",
+    ("3d", "stimulated"): "steered through the waypoints by stimulation on the tracking pose "
+                          "(controllers/waypoints.py WaypointFollower)",
+}
+
+
+def _write(out_dir: Path, kind: str, protocol: str, n_insects: int, trials: int,
+           duration_s: float, profiles: list[InsectProfile], calibrations: dict,
+           results: list[dict], interrupted: bool) -> dict:
     surface = "floor" if kind == "2d" else "slope"
+    guide = {"hand": dataclasses.asdict(HandParams())} if protocol == "guided" else {}
     summary = {
         "interrupted": interrupted,
         "trials_done": len(results),
-        "protocol": {"insects": n_insects, "trials_per_insect": trials, "surface": surface,
+        "protocol": {"name": protocol, "description": PROTOCOL_TEXT[kind, protocol], **guide,
+                     "insects": n_insects, "trials_per_insect": trials, "surface": surface,
                      "duration_s": duration_s, "calibration_s": 5.0, "check_walk_s": 60.0},
         **(_aggregate(results, with_z=kind == "3d") if results else {}),
+        "stimuli_delivered": [r["stimuli_delivered"] for r in results],
+        **({key: [r[key] for r in results]
+            for key in ("hand_blocks", "path_end_reached", "max_path_offset_m")}
+           if protocol == "guided" else {}),
         "calibration": calibrations,
         "calibration_check_error_pct_max": {
             name: max(c[name]["check_distance_error_pct"] for c in calibrations.values())
@@ -345,10 +392,12 @@ def _write(out_dir: Path, kind: str, n_insects: int, trials: int, duration_s: fl
 
 
 def run_imu2d_study(out_dir: Path, n_insects: int = 3, trials: int = 3, seed: int = 0,
-                    duration_s: float = 300.0) -> dict:
-    return _study(out_dir, "2d", n_insects, trials, seed, duration_s)
+                    duration_s: float = 300.0, protocol: str = "natural") -> dict:
+    """The 2D study; protocol 'natural' (default) or 'stimulated'; duration per trial, s."""
+    return _study(out_dir, "2d", n_insects, trials, seed, duration_s, protocol)
 
 
 def run_imu3d_study(out_dir: Path, n_insects: int = 3, trials: int = 3, seed: int = 0,
-                    duration_s: float = 300.0) -> dict:
-    return _study(out_dir, "3d", n_insects, trials, seed, duration_s)
+                    duration_s: float = 300.0, protocol: str = "guided") -> dict:
+    """The 3D study; protocol 'guided' (default) or 'stimulated'; longest trial, s."""
+    return _study(out_dir, "3d", n_insects, trials, seed, duration_s, protocol)
