@@ -230,6 +230,15 @@ class KinematicImu:
                          np.array((math.cos(half), 0.0, 0.0, math.sin(half))))
 
 
+def motion_state(brain: InsectBrain) -> str:
+    """What an insect is doing, for per-state statistics in either world: "stimulated" while
+    it responds to a stimulation, else its natural walk's state ("steady" for a steady walk)."""
+    if brain.responding:
+        return "stimulated"
+    walk = brain.behaviour
+    return walk.state.value if isinstance(walk, NaturalWalk) else "steady"
+
+
 @dataclasses.dataclass(slots=True)
 class KinematicInsect:
     """One insect of a kinematic world; ``path`` logs (t, x, y, yaw) at every event."""
@@ -252,6 +261,8 @@ class KinematicInsect:
     pin_rng: np.random.Generator | None = None  # draws the wall pins
     in_contact: bool = False  # the last segment ended within WALL_CONTACT_BAND_M of a wall
     pinned_t: float | None = None  # when a wall pin held the insect (s), None: free
+    # per motion_state(): [time s, distance m, |turned| rad]
+    motion: dict[str, list[float]] = dataclasses.field(default_factory=dict)
     path: list[tuple[float, float, float, float]] = dataclasses.field(default_factory=list)
 
 
@@ -422,6 +433,10 @@ class KinematicWorld:
                 ins.pinned_t = ins.t + dt
             ins.in_contact = contact
         ins.yaw_rate = w
+        acc = ins.motion.setdefault(motion_state(ins.brain), [0.0, 0.0, 0.0])
+        acc[0] += dt
+        acc[1] += math.hypot(x1 - x0, y1 - y0)
+        acc[2] += abs(w) * dt
         if ins.target is not None and ins.detected_t is None:
             self._detect(ins, x0, y0, x1 - x0, y1 - y0, dt)
         ins.x, ins.y, ins.yaw = x1, y1, yaw1

@@ -54,11 +54,15 @@ def test_natural_walk_captures_walls_and_stays_inside():
 def test_the_same_controller_class_runs_in_both_worlds():
     from cyborgsim.studies.fidelity import _physics_path
 
-    path, explorer = _physics_path("uniform", 3, 0, 0.1)  # 6 s of physics
+    path, explorer, motion = _physics_path("uniform", 3, 0, 0.1)  # 6 s of physics
     assert explorer.destinations and path[-1, 0] == pytest.approx(6.0)
     _, ins, kin_explorer = strategies.run_episode("uniform", 3, 0, 0.1 / 60, None,
                                                   fidelity.ARENA_M, fidelity.START_M)
     assert type(kin_explorer) is type(explorer) and kin_explorer.destinations
+    # both worlds account the time by the same states; stimulated almost throughout
+    for acc in (motion, ins.motion):
+        assert sum(a[0] for a in acc.values()) == pytest.approx(6.0, abs=0.02)
+        assert acc["stimulated"][0] > 5.0
     assert ins.controller_calls >= 10  # one per 0.5 s pulse train
 
 

@@ -18,6 +18,10 @@ time (s from each destination's draw to the next, strategies only). Per behaviou
 pooled: the means in both worlds, the relative difference (kinematic - physics) / physics,
 and a two-sample Mann-Whitney U test (scipy).
 
+Per behaviour and world, ``motion_by_state``: the share of time in each of the insect's
+states (``cyborgsim.kinematic.motion_state``: stimulated, or the natural walk's state) and the
+mean speed and yaw rate in it, the physics' from every 10 ms step (body sway included).
+
 Wall pins (see ``cyborgsim.kinematic``): from the full-resolution path, a wall contact is an
 entry of the thorax into ``WALL_CONTACT_BAND_M`` of a wall, and a pin a contact that lasts
 ``PIN_MIN_S`` or longer. The pin probability per stimulated contact is measured on the
@@ -41,7 +45,12 @@ from scipy import stats
 
 from controllers.exploration import Explorer
 from cyborgsim.insect import LAB_COHORT_SIZE
-from cyborgsim.kinematic import WALL_CONTACT_BAND_M, KinematicArena, KinematicParams
+from cyborgsim.kinematic import (
+    WALL_CONTACT_BAND_M,
+    KinematicArena,
+    KinematicParams,
+    motion_state,
+)
 from cyborgsim.outputs import write_json
 from cyborgsim.studies import coverage
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
@@ -64,7 +73,9 @@ def _start_yaw(seed: int) -> float:
 
 
 def _physics_path(behaviour: str, seed: int, insect: int, minutes: float
-                  ) -> tuple[np.ndarray, Explorer | None]:
+                  ) -> tuple[np.ndarray, Explorer | None, dict[str, list[float]]]:
+    """The physics trial: path rows (t, x, y, yaw) every 0.1 s, the controller, and per
+    ``motion_state`` [time s, distance m, |turned| rad] from every 10 ms step."""
     from cyborgsim.simulation import Simulation
     from cyborgsim.studies.imu import _insect, _scenario
 
@@ -78,14 +89,24 @@ def _physics_path(behaviour: str, seed: int, insect: int, minutes: float
         explorer = Explorer(behaviour, (-half[0], -half[1], half[0], half[1]),
                             np.random.default_rng([seed, 0xC7]))
     sim = Simulation(_scenario("fidelity", data), controllers=[explorer])
-    n = round(minutes * 60.0 / sim.world.control_timestep_s)
-    rows = [(0.0, *sim.true_pose(0)[:2], sim.true_pose(0)[3])]
+    dt = sim.world.control_timestep_s
+    n = round(minutes * 60.0 / dt)
+    x0, y0, _, yaw0, _, _ = sim.true_pose(0)
+    rows = [(0.0, x0, y0, yaw0)]
+    motion: dict[str, list[float]] = {}
+    brain = sim.rigs[0].brain
     for k in range(1, n + 1):
+        state = motion_state(brain)  # what the brain drives during this step
         sim.step()
+        x, y, _, yaw, _, _ = sim.true_pose(0)
+        acc = motion.setdefault(state, [0.0, 0.0, 0.0])
+        acc[0] += dt
+        acc[1] += math.hypot(x - x0, y - y0)
+        acc[2] += abs((yaw - yaw0 + math.pi) % (2.0 * math.pi) - math.pi)
+        x0, y0, yaw0 = x, y, yaw
         if k % 10 == 0:
-            x, y, _, yaw, _, _ = sim.true_pose(0)
             rows.append((sim.time_s, x, y, yaw))
-    return np.array(rows), explorer
+    return np.array(rows), explorer, motion
 
 
 def fidelity_trial(params: dict) -> dict:
@@ -94,13 +115,14 @@ def fidelity_trial(params: dict) -> dict:
     b, seed, insect, minutes = (params["behaviour"], params["seed"], params["insect"],
                                 params["minutes"])
     if params["world"] == "physics":
-        path, explorer = _physics_path(b, seed, insect, minutes)
+        path, explorer, motion = _physics_path(b, seed, insect, minutes)
     else:
         kp = KinematicParams(wall_pin_probability=params.get("wall_pin_probability", 0.0))
         _, ins, explorer = run_episode(b, seed, insect, minutes / 60.0, None, ARENA_M,
                                        START_M, params=kp)
-        path = np.array(ins.path)
-    return {**metrics(path, explorer), **wall_contacts(path), "cpu_s": time.process_time() - t0,
+        path, motion = np.array(ins.path), ins.motion
+    return {**metrics(path, explorer), **wall_contacts(path), "motion_by_state": motion,
+            "cpu_s": time.process_time() - t0,
             "path": path[np.searchsorted(path[:, 0], np.arange(0.0, path[-1, 0], 2.0)),
                          :3].round(4).tolist()}
 
@@ -204,6 +226,17 @@ def run_fidelity_study(out_dir: Path, minutes: float = 10.0, insects: int = 3, s
                             if values(w, b, m)}
         return entry
 
+    def by_state(w: str, b: str) -> dict:
+        total: dict[str, np.ndarray] = {}
+        for j in jobs:
+            if j.key in res and j.params["world"] == w and j.params["behaviour"] == b:
+                for state, acc in res[j.key]["motion_by_state"].items():
+                    total[state] = total.get(state, np.zeros(3)) + np.asarray(acc)
+        t_all = sum(a[0] for a in total.values())
+        return {state: {"time_share": a[0] / t_all, "speed_mps": a[1] / a[0],
+                        "yaw_rate_dps": math.degrees(a[2] / a[0])}
+                for state, a in sorted(total.items()) if a[0] > 0}
+
     def pin_counts(w: str) -> dict:
         rs = [res[j.key] for j in jobs if j.key in res and j.params["world"] == w
               and j.params["behaviour"] != "natural"]
@@ -224,6 +257,8 @@ def run_fidelity_study(out_dir: Path, minutes: float = 10.0, insects: int = 3, s
         "wall_pins": {w: pin_counts(w) for w in ("physics", *KINEMATIC_WORLDS)},
         "runner": runners, "study_wall_clock_s": time.perf_counter() - t0,
         "behaviours": {b: compare_all(b) for b in behaviours},
+        "motion_by_state": {b: {w: by_state(w, b) for w in ("physics", *KINEMATIC_WORLDS)}
+                            for b in behaviours},
         "pooled": compare_all(None)}
     summary["cpu_s_per_trial"] = {
         w: float(np.mean(cpu)) for w in ("physics", *KINEMATIC_WORLDS)
