@@ -46,6 +46,15 @@ What is approximated, precisely:
   entering ``WALL_CONTACT_BAND_M`` of a wall) made while responding to a stimulation pins
   the insect with that probability for the rest of the run (no motion, no turning): the
   physics never released one within a trial.
+
+Known differences (``study fidelity``: 3 m arena, 10 min, 3 insects x 2 seeds): with the
+body sliding, the strategies that send the insect to walls often (Levy, uniform, Brownian)
+cover 15-47 % more than in the physics, where 5 of 13 stimulated wall contacts ended in a pin;
+with the measured pin probability, coverage, speed and arrival times agree within 15 %. The
+natural walk spends the same states at the same speeds, but the physics body also moves
+while turning on the spot (~0.5 cm/s) and sways while walking (~4-5 deg/s of yaw), which
+the kinematic body does not: its 1 s speeds and turn rates are lower, and its on-the-spot
+turns count as stopped.
 """
 
 from __future__ import annotations
