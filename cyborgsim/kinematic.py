@@ -414,20 +414,16 @@ class KinematicWorld:
         x0, y0, yaw0 = ins.x, ins.y, ins.yaw
         if ins.pinned_t is not None:
             v = w = 0.0
-        if w != 0.0:
-            yaw1 = yaw0 + w * dt
-            r = v / w
-            s0, c0, s1, c1 = math.sin(yaw0), math.cos(yaw0), math.sin(yaw1), math.cos(yaw1)
-            x1, y1 = x0 + r * (s1 - s0), y0 - r * (c1 - c0)
-            cm, sm = c0 + c1, s0 + s1  # direction of the mean heading (unnormalised)
-            norm = math.hypot(cm, sm)
-            cm, sm = (cm / norm, sm / norm) if norm > 1e-12 else (c0, s0)
-            if yaw1 >= math.pi or yaw1 < -math.pi:
-                yaw1 = (yaw1 + math.pi) % (2.0 * math.pi) - math.pi
-        else:
-            yaw1 = yaw0
-            cm, sm = math.cos(yaw0), math.sin(yaw0)
-            x1, y1 = x0 + v * dt * cm, y0 + v * dt * sm
+        # The arc's chord, 2 (v / w) sin(w dt / 2), along the mean heading: exact, and stable
+        # for any yaw rate (the radius form v / w loses the whole step to rounding when w is
+        # tiny, as a wall-following correction decays to ~1e-16 rad/s).
+        half = 0.5 * w * dt
+        chord = v * dt * (math.sin(half) / half if abs(half) > 1e-8 else 1.0 - half * half / 6.0)
+        cm, sm = math.cos(yaw0 + half), math.sin(yaw0 + half)
+        x1, y1 = x0 + chord * cm, y0 + chord * sm
+        yaw1 = yaw0 + 2.0 * half
+        if yaw1 >= math.pi or yaw1 < -math.pi:
+            yaw1 = (yaw1 + math.pi) % (2.0 * math.pi) - math.pi
         if v > 0.0:
             if v * dt >= d_wall - self.params.clearance_m:
                 x1, y1 = self.arena.confine(x1, y1, self.params.clearance_m)

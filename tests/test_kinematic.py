@@ -175,3 +175,25 @@ def test_study_refuses_start_or_target_outside_and_unknown_behaviour(tmp_path):
     with pytest.raises(ValueError, match="unknown exploration strategy"):
         strategies.run_strategy_study(tmp_path, 1, 0.01, behaviours=("natural", "spiral"))
     assert not any(tmp_path.iterdir())  # nothing half-written
+
+
+@pytest.mark.parametrize("yaw_rate", [0.0, 3.6e-16, -1e-12, 0.35, -6.0])
+def test_a_segment_moves_along_its_arc_for_any_yaw_rate(yaw_rate: float):
+    world = KinematicWorld(KinematicArena((4.0, 4.0)))
+    ins = world.add_insect(PROFILE, 0.0, 0.0, 1.0, seed=0)
+    v, dt = 0.02, 0.2
+    world._move(ins, dt, v, yaw_rate, d_wall=1.0)
+    # the chord of an arc of length v dt turning by yaw_rate dt
+    turn = yaw_rate * dt
+    chord = v * dt if turn == 0.0 else 2.0 * v / yaw_rate * math.sin(turn / 2.0)
+    assert math.hypot(ins.x, ins.y) == pytest.approx(chord, rel=1e-9)
+    assert math.atan2(ins.y, ins.x) == pytest.approx(1.0 + turn / 2.0, abs=1e-12)
+    assert ins.yaw == pytest.approx(1.0 + turn, abs=1e-12)
+
+
+def test_a_wall_following_insect_walks_on_along_the_wall():
+    _, ins, _ = strategies.run_episode("natural", 20, 2, 600 / 3600, None, fidelity.ARENA_M,
+                                       fidelity.START_M)
+    time_s, distance_m, _ = ins.motion["wall_walk"]
+    assert time_s > 60.0  # this seed follows a wall for minutes
+    assert distance_m / time_s > 0.5 * ins.profile.natural_speed_mps
