@@ -49,12 +49,12 @@ What is approximated, precisely:
 
 Known differences (``study fidelity``: 3 m arena, 10 min, 3 insects x 2 seeds): with the
 body sliding, the strategies that send the insect to walls often (Levy, uniform, Brownian)
-cover 15-47 % more than in the physics, where 5 of 13 stimulated wall contacts ended in a pin;
-with the measured pin probability, coverage, speed and arrival times agree within 15 %. The
-natural walk spends the same states at the same speeds, but the physics body also moves
-while turning on the spot (~0.5 cm/s) and sways while walking (~4-5 deg/s of yaw), which
-the kinematic body does not: its 1 s speeds and turn rates are lower, and its on-the-spot
-turns count as stopped.
+cover 15-47 % more than in the physics, where 5 of 13 stimulated wall contacts ended in a
+pin; with the measured pin probability their coverage, speed and arrival times agree within
+15 %. The natural walk agrees within 13 % in speed, stops, turn rate and coverage. What the
+kinematic body lacks is the physics body's sway (~5-6 deg/s of yaw at 100 Hz while walking
+or running, and ~0.5 cm/s of motion while turning on the spot), and a pinned insect's
+jitter: turn rates of pinned runs are 16-27 % lower here.
 """
 
 from __future__ import annotations
