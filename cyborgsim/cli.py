@@ -32,7 +32,8 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
                 {"seed": 0, "minutes": 30.0, "insects": 4, "workers": None, "scheduler": None}),
     "wallbox": ("natural walks in a 1 m x 1 m walled box: real-time factor, time along walls",
                 {"seed": 0, "minutes": 10.0, "insects": 5, "workers": None, "scheduler": None}),
-    "blob": ("blob-detection accuracy and thermal information vs distance",
+    "blob": ("blob-detection accuracy and thermal information vs distance, seated and standing "
+             "person, distance to the toes and to the body",
              {"seed": 0, "frames": 200}),
     "imu2d": ("IMU-only localization error on a flat 8 m x 12 m arena (natural: free walking, "
               "no stimulation, as in the source; stimulated: random stimulation bursts)",

@@ -210,7 +210,7 @@ CASES = [
          signals=((0.0, signal.SIGINT),), kept=True, after="response: 3/120 trials"),
     Case("blob-sigterm-keeps-finished-distances", {},
          ["study", "blob", "--frames", "5000", "--out", "{tmp}/out"], 143, ("interrupted",),
-         signals=((0.0, signal.SIGTERM),), kept=True, after="blob: 1/9 distances"),
+         signals=((0.0, signal.SIGTERM),), kept=True, after="blob: 1/36 distances"),
     Case("imu2d-sigint-keeps-finished-trials", {},
          ["study", "imu2d", "--insects", "1", "--trials", "1", "--out", "{tmp}/out"], 130,
          ("interrupted",), signals=((0.0, signal.SIGINT),), kept=True,

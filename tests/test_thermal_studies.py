@@ -10,7 +10,13 @@ import imageio.v2 as imageio
 import numpy as np
 import pytest
 
-from cyborgsim.studies.blob import DISTANCES_M, hottest_region, run_blob_study
+from cyborgsim.studies.blob import (
+    DISTANCES_M,
+    POSTURES,
+    REFERENCES,
+    hottest_region,
+    run_blob_study,
+)
 from cyborgsim.studies.thermal_view import render_thermal_mosaic, run_thermal_walk
 from cyborgsim.thermal.bench import bench_thermal
 
@@ -19,7 +25,18 @@ def test_blob_study_writes_the_summary_and_plots(tmp_path: Path) -> None:
     summary = run_blob_study(tmp_path, frames_per_distance=25, seed=3)
     on_disk = json.loads((tmp_path / "summary.json").read_text())
     assert on_disk["per_distance"] == summary["per_distance"]
-    rows = summary["per_distance"]
+    every = summary["per_distance"]
+    assert {(r["posture"], r["reference"]) for r in every} == {
+        (p, ref) for p in POSTURES for ref in REFERENCES}
+    by = {(p, ref): [r for r in every if (r["posture"], r["reference"]) == (p, ref)]
+          for p in POSTURES for ref in REFERENCES}
+    # the seated person's torso front is 0.60 m behind its toes: the camera 0.6 m further
+    # from the body stands where it stood at the toes' distance
+    toes, body = by["seated", "toes"], by["seated", "body"]
+    for near, far in zip(toes, body[1:], strict=False):
+        assert far["thermal_info_pct"] == pytest.approx(near["thermal_info_pct"], rel=0.1)
+    assert len(by["standing", "body"]) == len(DISTANCES_M)
+    rows = toes
     assert [r["distance_m"] for r in rows] == list(DISTANCES_M)
     assert DISTANCES_M[0] == 0.6 and DISTANCES_M[-1] == 5.4
     for r in rows:
