@@ -24,6 +24,14 @@ def power_spectrum(x: np.ndarray, rate_hz: float, segment_s: float = 5.0
     return freqs, psd.sum(axis=1) if psd.ndim == 2 else psd
 
 
+def power_share_below(freqs: np.ndarray, psd: np.ndarray, cutoff_hz: float) -> float:
+    """Share (0-1) of a PSD's power at frequencies below cutoff_hz (SPEC section 2: most of
+    the walking body's acceleration energy lies below 10 Hz)."""
+    total = float(np.trapezoid(psd, freqs))
+    below = freqs < cutoff_hz
+    return float(np.trapezoid(psd[below], freqs[below])) / total if total > 0 else float("nan")
+
+
 def dominant_frequency_hz(freqs: np.ndarray, psd: np.ndarray, min_hz: float = 0.5) -> float:
     """Frequency of the largest spectral peak above min_hz, refined by a parabola (Hz)."""
     band = np.flatnonzero(freqs >= min_hz)

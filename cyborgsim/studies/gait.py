@@ -10,7 +10,8 @@ acceleration repeats: the fundamental, from the autocorrelation of the vertical 
 (vertical forces dominate in cockroach walking, Full & Tu 1990; the lateral sway repeats per
 stride, every second step). ``psd_peak_frequency_hz`` is the largest peak of the Welch spectrum
 summed over axes; with impulsive foot contacts it may sit on a harmonic of the step frequency,
-and ``psd_peak_harmonic`` says which.
+and ``psd_peak_harmonic`` says which. ``power_share_below_10hz`` is the share of that
+spectrum's power below 10 Hz (SPEC section 2: most of it, for a real insect).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from cyborgsim.interrupts import signals_deferred
 from cyborgsim.outputs import report_progress, write_json
 from cyborgsim.signals import (
     dominant_frequency_hz,
+    power_share_below,
     power_spectrum,
     repetition_frequency_hz,
     to_imu_rate,
@@ -116,6 +118,8 @@ def _write(out_dir: Path, runs: list[GaitRun], duration_s: float, interrupted: b
                                   "1 / lag of the highest autocorrelation peak in 1-15 Hz",
             "psd_peak_frequency": "largest peak of the Welch PSD (5 s segments) summed "
                                   "over axes, above 0.5 Hz",
+            "power_share_below_10hz": "share of that PSD's power (trapezoidal integral) "
+                                      "below 10 Hz",
         },
         "per_frequency": [{
             "step_frequency_hz": r.step_frequency_hz,
@@ -124,6 +128,7 @@ def _write(out_dir: Path, runs: list[GaitRun], duration_s: float, interrupted: b
             "dominant_frequency_hz": r.dominant_frequency_hz,
             "psd_peak_frequency_hz": r.psd_peak_frequency_hz,
             "psd_peak_harmonic": r.psd_peak_frequency_hz / r.step_frequency_hz,
+            "power_share_below_10hz": power_share_below(r.freqs_hz, r.psd, 10.0),
             "axis_psd_peak_frequency_hz": {"x": r.axis_psd_peak_frequency_hz[0],
                                            "y": r.axis_psd_peak_frequency_hz[1],
                                            "z": r.axis_psd_peak_frequency_hz[2]},
@@ -135,6 +140,8 @@ def _write(out_dir: Path, runs: list[GaitRun], duration_s: float, interrupted: b
         "max_psd_peak_error_hz": float(max(abs(r.psd_peak_frequency_hz - r.step_frequency_hz)
                                            for r in runs)) if runs else None,
         "speed_range_mps": [float(speeds.min()), float(speeds.max())] if runs else None,
+        "min_power_share_below_10hz": min(power_share_below(r.freqs_hz, r.psd, 10.0)
+                                          for r in runs) if runs else None,
     }
     write_json(out_dir / "summary.json", summary)
     if runs:
