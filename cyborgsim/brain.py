@@ -26,6 +26,10 @@ class Behaviour(Protocol):
     def interrupt(self, body: BodyState) -> None:
         """A stimulation response takes over now (the behaviour may resume differently)."""
 
+    @property
+    def regime(self) -> str:
+        """What the behaviour is doing now, one of ``cyborgsim.regimes.REGIMES``."""
+
 
 class SteadyWalk:
     """Protocol baseline: walk straight at the insect's natural speed (or stand)."""
@@ -38,6 +42,10 @@ class SteadyWalk:
 
     def interrupt(self, body: BodyState) -> None:
         return None
+
+    @property
+    def regime(self) -> str:
+        return "walking" if self.speed_mps > 0.0 else "stopped"
 
 
 class InsectBrain:
@@ -61,6 +69,11 @@ class InsectBrain:
     @property
     def responding(self) -> bool:
         return self._responding
+
+    @property
+    def regime(self) -> str:
+        """The motion regime now (ground truth for studies, ``cyborgsim.regimes``)."""
+        return "stimulated" if self._responding else self.behaviour.regime
 
     def step(self, body: BodyState, dt_s: float) -> CpgInput:
         goal = self.responder.goal(body.t_s)

@@ -38,12 +38,12 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
     "imu2d": ("IMU-only localization error on a flat 8 m x 12 m arena (natural: free walking, "
               "no stimulation, as in the source; stimulated: random stimulation bursts)",
               {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0,
-               "protocol": "natural"}),
+               "protocol": "natural", "before": None}),
     "imu3d": ("IMU-only localization error with a 7.9 deg slope (guided: natural walking kept "
               "on the path by the experimenter's hand, as in the source; stimulated: steered "
               "through the waypoints by stimulation)",
               {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0,
-               "protocol": "guided"}),
+               "protocol": "guided", "before": None}),
     "oven": ("SPEC 3 oven experiment: thermal-source navigation with tracking (variant A) or "
              "the IMU (variant B)",
              {"seed": 0, "insects": 3, "trials": None, "variant": "tracking",
@@ -72,7 +72,7 @@ STUDIES: dict[str, tuple[str, dict[str, object]]] = {
 }
 STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "workers", "scheduler",
                  "frames", "variant", "mode", "oven_c", "scenes", "hours", "scenario",
-                 "wall_pin_probability", "protocol")
+                 "wall_pin_probability", "protocol", "before")
 # The --protocol values each study that takes it accepts (its default first).
 PROTOCOLS = {"imu2d": ("natural", "stimulated"), "imu3d": ("guided", "stimulated")}
 # Studies whose trials run on cyborgsim.studies.runner: --workers, --scheduler, resumable --out.
@@ -191,6 +191,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=("plain", "predictive"), help="oven: steering rule")
     p.add_argument("--protocol", metavar="NAME",
                    help="imu2d: natural or stimulated; imu3d: guided or stimulated")
+    p.add_argument("--before", type=Path, metavar="DIR",
+                   help="imu2d/imu3d: an earlier run's output folder; its regimes, speed-"
+                        "variance windows and spectrum are set beside this run's")
     p.add_argument("--oven-c", type=_number(float, 28.0, 50.0),
                    help="oven: oven surface temperature, C (SPEC 3: 28-50)")
     p = sub.add_parser("train", help="train an on-board model (classifier: the human check)")
@@ -271,8 +274,14 @@ def _run_study(args: argparse.Namespace) -> dict:
     if args.name in RUNNER_STUDIES:
         return _run_runner_study(args, out, o)
     # Import the study before its output folder exists (a Ctrl-C while importing leaves none).
-    importlib.import_module("cyborgsim.studies." + ("imu" if args.name in ("imu2d", "imu3d")
-                                                    else args.name))
+    study = importlib.import_module("cyborgsim.studies." + (
+        "imu" if args.name in ("imu2d", "imu3d") else args.name))
+    before = None
+    if o.get("before") is not None:  # read (and refuse) it before anything is written
+        try:
+            before = study.load_earlier_run(o["before"], args.name[-2:])
+        except ValueError as err:
+            raise ScenarioError(str(err)) from None
     with staged_output(out) as staging:
         if args.name == "gait":
             from cyborgsim.studies.gait import run_gait_study
@@ -287,7 +296,7 @@ def _run_study(args: argparse.Namespace) -> dict:
 
             run = imu.run_imu2d_study if args.name == "imu2d" else imu.run_imu3d_study
             summary = run(staging, o["insects"], o["trials"], o["seed"], o["duration"],
-                          o["protocol"])
+                          o["protocol"], before)
         elif args.name == "classifier":
             from cyborgsim.studies.classifier import run_classifier_study
 

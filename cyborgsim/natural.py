@@ -222,6 +222,15 @@ class NaturalWalk:
     def following_wall(self) -> bool:
         return self.wall_side != 0
 
+    @property
+    def regime(self) -> str:
+        """Motion regime now (``cyborgsim.regimes.REGIMES``): every turn is made on the spot."""
+        if self.state is State.STOP:
+            return "stopped"
+        if self.state in (State.TURN, State.WALL_EXIT):
+            return "turning_in_place"
+        return "walking"
+
     def interrupt(self, body: BodyState) -> None:
         """A stimulus takes over: the current segment is dropped; walking resumes afterwards
         with a fresh free walk (turn persistence is kept)."""

@@ -27,30 +27,34 @@ def _max_offset_m(hand: GuidingHand, truth: np.ndarray) -> float:
 def test_natural_2d_protocol_issues_no_stimulation() -> None:
     scenario, controller, hand = imu._trial("2d", "natural", 0, 0, 3, 30.0)
     assert controller is None and hand is None
-    samples, truth, stimuli = imu.record(scenario, controller, hand)
-    assert stimuli == 0
-    assert len(samples) == 3000
-    assert imu.path_length_m(truth) > 0.05  # it walked
+    rec = imu.record(scenario, controller, hand)
+    assert rec.stimuli == 0
+    assert len(rec.samples) == len(rec.regimes) == 3000
+    assert "stimulated" not in rec.regimes
+    assert imu.path_length_m(rec.truth) > 0.05  # it walked
 
 
 def test_stimulated_2d_protocol_still_stimulates() -> None:
     scenario, controller, hand = imu._trial("2d", "stimulated", 0, 0, 3, 30.0)
-    _, _, stimuli = imu.record(scenario, controller, hand)
-    assert stimuli > 0
+    rec = imu.record(scenario, controller, hand)
+    assert rec.stimuli > 0
+    assert "stimulated" in rec.regimes
 
 
 def test_stimulated_3d_protocol_still_stimulates() -> None:
     scenario, controller, hand = imu._trial("3d", "stimulated", 0, 0, 3, 20.0)
     assert hand is None
-    _, _, stimuli = imu.record(scenario, controller, hand)
-    assert stimuli > 0
+    rec = imu.record(scenario, controller, hand)
+    assert rec.stimuli > 0
+    assert "stimulated" in rec.regimes
 
 
 def test_guided_3d_protocol_keeps_the_insect_in_the_corridor_without_stimulation() -> None:
     scenario, controller, hand = imu._trial("3d", "guided", 0, 0, 3, 60.0)
     assert controller is None and hand is not None
-    _, truth, stimuli = imu.record(scenario, controller, hand)
-    assert stimuli == 0
+    rec = imu.record(scenario, controller, hand)
+    truth = rec.truth
+    assert rec.stimuli == 0
     assert truth[-1, 0] == pytest.approx(60.0)
     assert _max_offset_m(hand, truth) < HandParams().corridor_half_width_m + CORRIDOR_MARGIN_M
     assert hand.locate(truth[-1, 1], truth[-1, 2])[0] > 0.2  # it went up the path
@@ -64,8 +68,9 @@ def test_guided_hand_brings_back_an_insect_released_heading_off_the_path() -> No
             "arena": {"size_m": [8.0, 4.0], "ramp": dict(imu.RAMP)},
             "insects": [imu._insect(1, x0, 0.0, 70.0, "natural")]}
     hand = GuidingHand([(x0, 0.0), (2.2, 0.0)])
-    _, truth, stimuli = imu.record(imu._scenario("guided", data), None, hand)
-    assert stimuli == 0
+    rec = imu.record(imu._scenario("guided", data), None, hand)
+    truth = rec.truth
+    assert rec.stimuli == 0
     assert hand.blocks >= 1
     assert _max_offset_m(hand, truth) < HandParams().corridor_half_width_m + CORRIDOR_MARGIN_M
 

@@ -24,7 +24,8 @@ def test_variance_estimators_beat_double_integration_on_a_steered_walk(calibrati
     data = {"name": "imu2d-short", "duration_s": 240.0, "seed": 5,
             "arena": {"size_m": [8.0, 12.0], "boxes": imu._obstacles(0)},
             "insects": [imu._insect(1, 0.0, 0.0, 30.0, "natural")]}
-    samples, truth, _ = imu.record(imu._scenario("imu2d-short", data), RandomSteering(5))
+    rec = imu.record(imu._scenario("imu2d-short", data), RandomSteering(5))
+    samples, truth = rec.samples, rec.truth
     tracks = imu.run_estimators(samples, truth, calibration, "2d")
     rows = imu._trial_rows(tracks, truth, 2)
     distance = rows["plain"]["distance_travelled_m"]

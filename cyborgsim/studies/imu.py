@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -43,12 +44,14 @@ from controllers.localization import (
 )
 from controllers.schedule import RandomSteering
 from controllers.waypoints import WaypointFollower
+from cyborgsim import regimes
 from cyborgsim.experimenter import GuidingHand, HandParams
 from cyborgsim.insect import InsectProfile, cohort, save_profiles
 from cyborgsim.interrupts import signals_deferred
 from cyborgsim.outputs import report_progress, write_json
 from cyborgsim.scenario import SCHEMA, Scenario
 from cyborgsim.schema import validate
+from cyborgsim.signals import dominant_frequency_hz, power_share_below
 from cyborgsim.simulation import Simulation
 
 ESTIMATORS = ("plain", "improved", "double_integration")
@@ -83,24 +86,36 @@ def _insect(profile_index: int, x: float, y: float, yaw_deg: float, behaviour: s
             "profile": profile_index, "behaviour": behaviour, "tracking": tracking}
 
 
-def record(scenario: Scenario, controller=None, hand: GuidingHand | None = None
-           ) -> tuple[list[ImuSample], np.ndarray, int]:
+@dataclasses.dataclass
+class Recording:
+    """One recorded run: the IMU samples, the true (t, x, y, z, pitch) at the start and after
+    each sample (one row more than samples), each sample's motion regime (world-side ground
+    truth, ``cyborgsim.regimes``) and the number of stimuli delivered."""
+
+    samples: list[ImuSample]
+    truth: np.ndarray
+    regimes: list[str]
+    stimuli: int
+
+
+def record(scenario: Scenario, controller=None, hand: GuidingHand | None = None) -> Recording:
     """Run a one-insect scenario (with a backpack controller and/or the experimenter's guiding
-    hand, or neither); return its IMU samples, the true (t, x, y, z, pitch) and the number of
-    stimuli delivered. Ends early when the controller or the hand is done."""
+    hand, or neither). Ends early when the controller or the hand is done."""
     sim = Simulation(scenario, controllers=[controller], experimenters=[hand])
     n = round(scenario.duration_s / sim.world.control_timestep_s)
-    samples, truth = [], np.zeros((n + 1, 5))
+    samples, truth, regimes = [], np.zeros((n + 1, 5)), []
     x, y, z, _, pitch, _ = sim.true_pose(0)
     truth[0] = (0.0, x, y, z, pitch)
+    brain = sim.rigs[0].brain
     k = 0
     for k in range(1, n + 1):
         samples.append(sim.step()[0])
+        regimes.append(brain.regime if brain is not None else "walking")
         x, y, z, _, pitch, _ = sim.true_pose(0)
         truth[k] = (sim.time_s, x, y, z, pitch)
         if getattr(controller, "done", False) or (hand is not None and hand.done):
             break
-    return samples, truth[:k + 1], sim.rigs[0].delivered
+    return Recording(samples, truth[:k + 1], regimes, sim.rigs[0].delivered)
 
 
 def path_length_m(truth: np.ndarray, dims: int = 2, stride: int = 10) -> float:
@@ -131,9 +146,9 @@ def calibrate(profile_index: int, seed: int, surface: str) -> dict:
         if surface == "slope":
             data["arena"]["ramp"] = dict(RAMP, length_m=6.0)
             data["arena"]["size_m"] = [8.0, 8.0]
-        samples, truth, _ = record(_scenario(f"calibration {surface}", data))
+        rec = record(_scenario(f"calibration {surface}", data))
         skip = round(WALK_IN_S / 0.01)
-        runs[label] = samples[skip:], truth[skip:]
+        runs[label] = rec.samples[skip:], rec.truth[skip:]
     samples, truth = runs["calibration"]
     dims = 3 if surface == "slope" else 2
     for name, factory in factories.items():
@@ -306,7 +321,7 @@ def _trial(kind: str, protocol: str, k: int, seed: int, trial_seed: int, duratio
 
 
 def _study(out_dir: Path, kind: str, n_insects: int, trials: int, seed: int,
-           duration_s: float, protocol: str) -> dict:
+           duration_s: float, protocol: str, before: EarlierRun | None) -> dict:
     if protocol not in PROTOCOLS[kind]:
         raise ValueError(f"imu{kind}: unknown protocol {protocol!r}; allowed: "
                          f"{', '.join(PROTOCOLS[kind])}")
@@ -329,13 +344,19 @@ def _study(out_dir: Path, kind: str, n_insects: int, trials: int, seed: int,
                 trial_seed = seed * 1000 + 10 * k + trial
                 scenario, controller, hand = _trial(kind, protocol, k, seed, trial_seed,
                                                     duration_s)
-                samples, truth, stimuli = record(scenario, controller, hand)
+                rec = record(scenario, controller, hand)
+                truth = rec.truth
                 mode = "2d" if kind == "2d" else "3d"
-                tracks = run_estimators(samples, truth, calibration, mode)
+                tracks = run_estimators(rec.samples, truth, calibration, mode)
                 dims = 2 if kind == "2d" else 3
                 row = {"insect": profile.name, "trial": trial, "_truth": truth,
                        "_tracks": tracks, "estimators": _trial_rows(tracks, truth, dims),
-                       "duration_s": float(truth[-1, 0]), "stimuli_delivered": stimuli}
+                       "duration_s": float(truth[-1, 0]), "stimuli_delivered": rec.stimuli,
+                       "_regimes": regimes.overread_by_regime(rec.regimes, truth[:, 1:4],
+                                                              tracks, dims),
+                       "_windows": regimes.speed_variance_windows(
+                           rec.samples, truth[:, 1:4], rec.regimes, dims),
+                       "_spectrum": regimes.walking_spectrum(rec.samples, rec.regimes)}
                 if hand is not None:
                     row["hand_blocks"] = hand.blocks
                     row["path_end_reached"] = hand.done
@@ -347,7 +368,7 @@ def _study(out_dir: Path, kind: str, n_insects: int, trials: int, seed: int,
         interrupted = True
     with signals_deferred():
         return _write(out_dir, kind, protocol, n_insects, trials, duration_s, profiles,
-                      calibrations, results, interrupted)
+                      calibrations, results, interrupted, before)
 
 
 PROTOCOL_TEXT = {
@@ -363,7 +384,7 @@ PROTOCOL_TEXT = {
 
 def _write(out_dir: Path, kind: str, protocol: str, n_insects: int, trials: int,
            duration_s: float, profiles: list[InsectProfile], calibrations: dict,
-           results: list[dict], interrupted: bool) -> dict:
+           results: list[dict], interrupted: bool, before: EarlierRun | None) -> dict:
     surface = "floor" if kind == "2d" else "slope"
     guide = {"hand": dataclasses.asdict(HandParams())} if protocol == "guided" else {}
     summary = {
@@ -383,21 +404,142 @@ def _write(out_dir: Path, kind: str, protocol: str, n_insects: int, trials: int,
             for name in ("plain", "improved")} if calibrations else None,
         "trial_durations_s": [r["duration_s"] for r in results],
     }
+    if results:
+        windows = [(r["insect"], r["trial"], *w) for r in results for w in r["_windows"]]
+        summary["regimes"] = _regime_summary(results)
+        summary["speed_variance"] = regimes.speed_variance_summary([w[2:] for w in windows])
+        summary["walking_spectrum"] = _spectrum_summary(results)
+        if before is not None:
+            summary["before"] = {"run": str(before.path), **{
+                key: before.summary.get(key) for key in
+                ("regimes", "speed_variance", "walking_spectrum")}}
+        _write_windows(out_dir / WINDOWS_CSV, windows)
     write_json(out_dir / "summary.json", summary)
     save_profiles(out_dir / "profiles.json", profiles)
     if results:
-        _plot(out_dir, results, 2 if kind == "2d" else 3, 5.0 if kind == "2d" else 10.0,
-              f"IMU {kind.upper()}")
+        title = f"IMU {kind.upper()} ({protocol})"
+        _plot(out_dir, results, 2 if kind == "2d" else 3, 5.0 if kind == "2d" else 10.0, title)
+        _plot_regimes(out_dir, summary, [w[2:] for w in windows], before, title)
     return summary
 
 
+WINDOWS_CSV = "speed_variance_windows.csv"
+
+
+@dataclasses.dataclass(frozen=True)
+class EarlierRun:
+    """An earlier run of the same study (``--before``): its summary and 1 s windows."""
+
+    path: Path
+    summary: dict
+    windows: list[tuple[str, float, float]]
+
+
+def load_earlier_run(path: Path, kind: str) -> EarlierRun:
+    """Read an earlier imu2d/imu3d output folder; ValueError naming the file if it is not one."""
+    summary_path, windows_path = Path(path) / "summary.json", Path(path) / WINDOWS_CSV
+    try:
+        summary = json.loads(summary_path.read_text())
+        lines = windows_path.read_text().splitlines()
+    except (OSError, json.JSONDecodeError) as err:
+        raise ValueError(f"--before {path}: not an imu{kind} study output ({err})") from None
+    surface = "floor" if kind == "2d" else "slope"
+    if not isinstance(summary, dict) or summary.get("protocol", {}).get("surface") != surface:
+        raise ValueError(f"--before {path}: {summary_path} is not the summary of a study "
+                         f"imu{kind} (surface {surface})")
+    windows = []
+    for n, line in enumerate(lines[1:], start=2):
+        try:
+            _, _, regime, speed, var = line.split(",")
+            windows.append((regime, float(speed), float(var)))
+        except ValueError:
+            raise ValueError(f"--before {path}: {windows_path} line {n} is not "
+                             f"'insect,trial,regime,speed_mps,var_m2ps4'") from None
+    return EarlierRun(Path(path), summary, windows)
+
+
+def _write_windows(path: Path, windows: list[tuple]) -> None:
+    rows = ["insect,trial,regime,speed_mps,var_m2ps4"]
+    rows += [f"{i},{t},{r},{v:.6g},{var:.6g}" for i, t, r, v, var in windows]
+    path.write_text("\n".join(rows) + "\n")
+
+
+def _regime_summary(results: list[dict]) -> dict:
+    """Per regime, pooled over trials: time, true and estimated distances, and each
+    estimator's over-read (estimated / true distance)."""
+    pooled: dict[str, dict] = {}
+    for r in results:
+        for regime, entry in r["_regimes"].items():
+            into = pooled.setdefault(regime, {})
+            for key, value in entry.items():
+                if not key.endswith("_overread"):
+                    into[key] = into.get(key, 0.0) + value
+    for entry in pooled.values():
+        for name in ESTIMATORS:
+            true = entry["true_distance_m"]
+            entry[f"{name}_overread"] = (entry[f"{name}_distance_m"] / true
+                                         if true > 1e-3 else None)
+    return dict(sorted(pooled.items(), key=lambda kv: regimes.REGIMES.index(kv[0])))
+
+
+def _spectrum_summary(results: list[dict]) -> dict | None:
+    """The walking regime's acceleration spectrum pooled over trials: share of power below
+    10 Hz and the largest peak (SPEC section 2: most energy below 10 Hz)."""
+    spectra = [r["_spectrum"] for r in results if r["_spectrum"] is not None]
+    if not spectra:
+        return None
+    freqs = spectra[0][0]
+    segments = sum(s[2] for s in spectra)
+    psd = sum(s[1] * s[2] for s in spectra) / segments
+    return {"segments": segments, "segment_s": regimes.SPECTRUM_SEGMENT_SAMPLES / 100.0,
+            "power_share_below_10hz": power_share_below(freqs, psd, 10.0),
+            "peak_hz": dominant_frequency_hz(freqs, psd)}
+
+
+def _plot_regimes(out_dir: Path, summary: dict, windows: list[tuple[str, float, float]],
+                  before: EarlierRun | None, title: str) -> None:
+    """speed_variance.png: the 1 s windows per regime (before and after when --before is
+    given) and each variance estimator's over-read per regime."""
+    panels = [("this run", windows, summary["speed_variance"])]
+    if before is not None:
+        panels.insert(0, (f"before: {before.path.name}", before.windows,
+                          before.summary.get("speed_variance") or {}))
+    fig, axes = plt.subplots(1, len(panels) + 1, figsize=(5.2 * (len(panels) + 1), 4.4))
+    for ax, (label, rows, fits) in zip(axes, panels, strict=False):
+        regimes.plot_speed_variance(ax, rows, fits, f"{title}, {label}: 1 s windows")
+    ax = axes[-1]
+    runs = [("", summary["regimes"])]
+    if before is not None:
+        runs.insert(0, (" before", before.summary.get("regimes") or {}))
+    names = [r for r in regimes.REGIMES if any(r in reg for _, reg in runs)]
+    width = 0.8 / (2 * len(runs))
+    for j, (suffix, reg) in enumerate(runs):
+        for i, name in enumerate(("plain", "improved")):
+            values = [(reg.get(r) or {}).get(f"{name}_overread") or 0.0 for r in names]
+            ax.bar(np.arange(len(names)) + (2 * j + i - len(runs) + 0.5) * width, values,
+                   width, color=f"C{0 if name == 'plain' else 2}",
+                   alpha=0.45 if suffix else 1.0, label=name + suffix)
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set_xticks(np.arange(len(names)), [n.replace("_", "\n") for n in names], fontsize=8)
+    ax.set_yscale("log")
+    ax.set_ylabel("estimated / true distance")
+    ax.set_title("over-read per regime (0: no true motion)", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out_dir / "speed_variance.png", dpi=110)
+    plt.close(fig)
+
+
 def run_imu2d_study(out_dir: Path, n_insects: int = 3, trials: int = 3, seed: int = 0,
-                    duration_s: float = 300.0, protocol: str = "natural") -> dict:
-    """The 2D study; protocol 'natural' (default) or 'stimulated'; duration per trial, s."""
-    return _study(out_dir, "2d", n_insects, trials, seed, duration_s, protocol)
+                    duration_s: float = 300.0, protocol: str = "natural",
+                    before: EarlierRun | None = None) -> dict:
+    """The 2D study; protocol 'natural' (default) or 'stimulated'; duration per trial, s;
+    ``before``: an earlier run to compare the regimes with (``load_earlier_run``)."""
+    return _study(out_dir, "2d", n_insects, trials, seed, duration_s, protocol, before)
 
 
 def run_imu3d_study(out_dir: Path, n_insects: int = 3, trials: int = 3, seed: int = 0,
-                    duration_s: float = 300.0, protocol: str = "guided") -> dict:
+                    duration_s: float = 300.0, protocol: str = "guided",
+                    before: EarlierRun | None = None) -> dict:
     """The 3D study; protocol 'guided' (default) or 'stimulated'; longest trial, s."""
-    return _study(out_dir, "3d", n_insects, trials, seed, duration_s, protocol)
+    return _study(out_dir, "3d", n_insects, trials, seed, duration_s, protocol, before)
