@@ -108,7 +108,10 @@ class CpgParams:
     stance_push_m: float = 0.001  # extra leg extension at mid-stance: body rise per step
     duty_factor: float = 0.55  # share of the cycle in stance; > 0.5 gives tripod overlap
     input_time_constant_s: float = 0.05  # lag of frequency/amplitude changes
-    walk_onset_hz: float = 0.5  # below this step frequency lift and push fade out (standing)
+    # Starting and stopping take this many strides: the stepping's activity (stride length,
+    # lift and push together) ramps linearly between 0 (standing) and 1 at the current step
+    # frequency. Open in the sources; "a step or two" (issue 13), one stride = two steps.
+    start_stop_strides: float = 1.0
 
 
 class TripodCpg:
@@ -116,6 +119,21 @@ class TripodCpg:
 
     Joint target order is LEGS x LEG_JOINTS (the model's actuator order). ``advance`` returns
     a view of an internal buffer that the next call overwrites.
+
+    Stance feet are integrated, not looked up: a planted foot moves in the body frame with
+    the velocity the commanded body motion gives the ground under it, so a change of command
+    changes how fast the stance feet sweep, never where they are. The commanded motion is a
+    planar twist about the centre of the neutral feet (the support polygon's centre): forward
+    stride a = (a_L + a_R) / 2 and rotation (a_R - a_L) / (2 w), w the mean lateral distance
+    of the neutral feet from that centre, so the middle legs stride a_L and a_R as in the
+    amplitude picture, and every foot follows the arc of the turn about the centre of rotation
+    (inner feet shorter, outer feet longer arcs; a turn in place moves the front and hind feet
+    sideways). This is the pattern of Jindrich & Full 1999 (turning while running: same stride
+    frequency and duty factor in all legs, outer legs far from the centre of rotation giving
+    most of the turning) and Franklin, Bell & Jander 1981 (turning in place: outer legs swing
+    through larger arcs, inner legs flex and extend more, stepping pattern as in straight
+    walking), SPEC section 10. A swing returns the foot from where its stance ended to the next
+    touchdown point (the neutral point shifted half a stride along the commanded motion).
     """
 
     def __init__(self, legs: tuple[LegGeometry, ...], params: CpgParams | None = None):
@@ -124,7 +142,6 @@ class TripodCpg:
         self.params = params or CpgParams()
         self.legs = legs
         self._leg_offset = tuple(0.0 if leg in TRIPOD_A else math.pi for leg in LEGS)
-        self._is_left = tuple(leg.startswith("L") for leg in LEGS)
         self._out = np.zeros(len(LEGS) * len(LEG_JOINTS))
         # Neutral (mid-stance) foot positions: along each leg's base direction at the
         # neutral reach, at the height of the straight (zero-angle) leg's foot.
@@ -134,12 +151,16 @@ class TripodCpg:
             _, fz = self._foot_in_leg_plane(g, 0.0, 0.0)
             c, s = math.cos(g.base_yaw_rad), math.sin(g.base_yaw_rad)
             self._neutral.append((g.hip_xy[0] + c * reach, g.hip_xy[1] + s * reach, fz))
-        # Per leg: phase offset, side, neutral foot relative to the hip, height, base yaw, IK.
+        cx = sum(n[0] for n in self._neutral) / len(LEGS)
+        cy = sum(n[1] for n in self._neutral) / len(LEGS)
+        self.turn_centre_xy = (cx, cy)
+        self.half_track_m = sum(abs(n[1] - cy) for n in self._neutral) / len(LEGS)
+        # Per leg: phase offset, neutral foot relative to the hip, its height, the hip
+        # relative to the turn centre, base yaw, IK constants.
         self._leg_table = tuple(
-            (offset, is_left, n[0] - g.hip_xy[0], n[1] - g.hip_xy[1], n[2], g.base_yaw_rad,
-             g.ik_constants)
-            for offset, is_left, n, g in zip(self._leg_offset, self._is_left, self._neutral,
-                                             legs, strict=True))
+            (offset, n[0] - g.hip_xy[0], n[1] - g.hip_xy[1], n[2],
+             g.hip_xy[0] - cx, g.hip_xy[1] - cy, g.base_yaw_rad, g.ik_constants)
+            for offset, n, g in zip(self._leg_offset, self._neutral, legs, strict=True))
         self.reset()
 
     @staticmethod
@@ -153,30 +174,52 @@ class TripodCpg:
         return (g.femur_joint_xz[0] + f[0] + t[0], g.femur_joint_xz[1] + f[1] + t[1])
 
     def reset(self, phase_rad: float = 0.0) -> None:
-        """Stand still at the given stride phase."""
+        """Stand still at the given stride phase, all six feet at their neutral points."""
         self.phase_rad = float(phase_rad)
         self._state = [0.0, 1.0, 1.0, 1.0]  # smoothed f, amp L, amp R, lift
         self._command = list(self._state)
+        self.activity = 0.0  # 0 standing .. 1 stepping fully (start/stop ramps)
+        # Each foot relative to its hip (m): where it stands (stance) or where its stance
+        # ended (swing).
+        self._foot = [[fx, fy] for _, fx, fy, *_ in self._leg_table]
 
     def set_input(self, cpg_input: CpgInput) -> None:
         c = cpg_input.validated()
         self._command = [c.step_frequency_hz, c.amplitude_left, c.amplitude_right, c.lift_scale]
 
+    @property
+    def stepping(self) -> bool:
+        """True while the legs step (including the start and stop ramps)."""
+        return self.activity > 0.0
+
     def advance(self, duration_s: float) -> np.ndarray:
         """Advance the oscillator by duration_s; return the 18 joint targets (rad) at its end.
 
-        The smoothed inputs approach their commands exponentially, so the phase advance over
-        the period is integrated in closed form.
+        The smoothed inputs approach their commands exponentially (the phase advance over
+        the period is integrated in closed form). A command of 0 Hz keeps the step frequency
+        and ramps the activity down over ``start_stop_strides`` strides, then stops the
+        phase; a command to step ramps it up again over as many.
         """
-        tau = self.params.input_time_constant_s
+        p = self.params
+        tau = p.input_time_constant_s
         decay = math.exp(-duration_s / tau)
         f0 = self._state[0]
-        self._state = [c + (x - c) * decay for x, c in zip(self._state, self._command,
-                                                            strict=True)]
-        f_cmd = self._command[0]
+        stopping = self._command[0] == 0.0
+        # Stopping holds the frequency, the strides and the lift while the steps die out, so
+        # the insect stops doing what it did (a turn in place does not become a step).
+        command = self._state if stopping else self._command
+        self._state = [c + (x - c) * decay for x, c in zip(self._state, command, strict=True)]
+        f_cmd = command[0]
         mean_freq = f_cmd + (f0 - f_cmd) * (tau / duration_s) * (1.0 - decay)
-        self.phase_rad = (self.phase_rad + math.pi * mean_freq * duration_s) % TWO_PI
-        self._fill_targets(*self._state)
+        ramp = 0.5 * mean_freq * duration_s / p.start_stop_strides  # strides done / ramp
+        activity = self.activity
+        self.activity = max(0.0, activity - ramp) if stopping else min(1.0, activity + ramp)
+        if stopping and self.activity == 0.0:
+            self._state[0] = 0.0
+        dphase = math.pi * mean_freq * duration_s
+        self._sweep_feet(self.phase_rad, dphase, 0.5 * (activity + self.activity))
+        self.phase_rad = (self.phase_rad + dphase) % TWO_PI
+        self._fill_targets()
         return self._out
 
     def in_swing(self) -> tuple[bool, ...]:
@@ -187,36 +230,78 @@ class TripodCpg:
 
     def joint_targets(self) -> np.ndarray:
         """Targets at the current phase and smoothed input, without advancing."""
-        self._fill_targets(*self._state)
+        self._fill_targets()
         return self._out
 
-    def _fill_targets(self, freq: float, amp_l: float, amp_r: float, lift: float) -> None:
+    def _sweep_feet(self, phase: float, dphase: float, activity: float) -> None:
+        """Move the planted feet over a phase advance of dphase at the given activity; a leg
+        that touches down in it is set down at its touchdown point first."""
+        p = self.params
+        stance_end = TWO_PI * p.duty_factor
+        per_phase = p.stance_sweep_m * activity / stance_end  # sweep per radian of stance
+        forward, rotation = 0.5 * (self._state[1] + self._state[2]), (
+            self._state[2] - self._state[1]) / (2.0 * self.half_track_m)
+        for i, (offset, _, _, _, hx, hy, _, _) in enumerate(self._leg_table):
+            psi = (phase + offset) % TWO_PI
+            if psi < stance_end:
+                moved = min(dphase, stance_end - psi)
+            elif psi + dphase >= TWO_PI:  # touches down in this interval
+                self._foot[i] = list(self._touchdown(i, activity, forward, rotation))
+                moved = min(psi + dphase - TWO_PI, stance_end)
+            else:
+                continue
+            foot = self._foot[i]
+            x, y = foot[0] + hx, foot[1] + hy  # relative to the turn centre
+            foot[0] -= per_phase * moved * (forward - rotation * y)
+            foot[1] -= per_phase * moved * rotation * x
+
+    def _touchdown(self, leg: int, activity: float, forward: float, rotation: float
+                   ) -> tuple[float, float]:
+        """Touchdown point of a leg (relative to its hip): its neutral point shifted half a
+        stance sweep forward along the commanded motion."""
+        _, fx, fy, _, hx, hy, _, _ = self._leg_table[leg]
+        half = 0.5 * self.params.stance_sweep_m * activity
+        x, y = fx + hx, fy + hy
+        return fx + half * (forward - rotation * y), fy + half * rotation * x
+
+    def _fill_targets(self) -> None:
         """Joint targets of all legs at the current phase into ``self._out``."""
         p = self.params
         stance_end = TWO_PI * p.duty_factor
         swing_len = TWO_PI - stance_end
-        # d u / d swing_progress at both ends of the swing equals the stance slope.
-        slope = 2.0 / stance_end * swing_len
-        onset = min(freq / p.walk_onset_hz, 1.0)
-        push = p.stance_push_m * onset
-        swing_height = p.swing_height_m * onset * lift
-        half_sweep = 0.5 * p.stance_sweep_m
+        activity = self.activity
+        lift = self._state[3]
+        push = p.stance_push_m * activity
+        swing_height = p.swing_height_m * activity * lift
+        forward, rotation = 0.5 * (self._state[1] + self._state[2]), (
+            self._state[2] - self._state[1]) / (2.0 * self.half_track_m)
+        # Foot velocity per unit swing progress at touchdown and liftoff equals the stance
+        # velocity (so the foot meets the ground moving with it): stance sweep per radian of
+        # stance, times the swing's length in radians.
+        per_s = p.stance_sweep_m * activity / stance_end * swing_len
         phase = self.phase_rad
         targets = []
-        for offset, is_left, fx0, fy, nz, base_yaw, ik in self._leg_table:
+        for i, (offset, _, _, nz, hx, hy, base_yaw, ik) in enumerate(self._leg_table):
             psi = (phase + offset) % TWO_PI
+            fx, fy = self._foot[i]
             if psi < stance_end:
-                progress = psi / stance_end
-                u = 1.0 - 2.0 * progress  # foot from front (+1) to back (-1)
-                sin_p = math.sin(math.pi * progress)
+                sin_p = math.sin(math.pi * psi / stance_end)
                 height = nz - push * sin_p * sin_p
             else:
                 s = (psi - stance_end) / swing_len
                 s2, s3 = s * s, s * s * s
-                # Cubic Hermite from -1 back to +1 with end slopes equal to the stance slope.
-                u = (-4 * s3 + 6 * s2 - 1) - slope * (2 * s3 - 3 * s2 + s)
+                h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, \
+                    s3 - s2
+                tx, ty = self._touchdown(i, activity, forward, rotation)
+                # Cubic Hermite from liftoff to touchdown; both end velocities are the stance
+                # velocity of the foot (backwards along the commanded motion).
+                vx0 = -per_s * (forward - rotation * (fy + hy))
+                vy0 = -per_s * rotation * (fx + hx)
+                vx1 = -per_s * (forward - rotation * (ty + hy))
+                vy1 = -per_s * rotation * (tx + hx)
+                fx, fy = (h00 * fx + h10 * vx0 + h01 * tx + h11 * vx1,
+                          h00 * fy + h10 * vy0 + h01 * ty + h11 * vy1)
                 height = nz + swing_height * math.sin(math.pi * s) ** p.lift_exponent
-            fx = fx0 + (amp_l if is_left else amp_r) * half_sweep * u
             coxa = (math.atan2(fy, fx) - base_yaw + math.pi) % TWO_PI - math.pi
             # Planar two-link inverse kinematics of femur and tibia, knee up (the insect's
             # posture); out-of-reach targets are clamped radially (LegGeometry.ik_constants).

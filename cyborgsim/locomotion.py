@@ -5,10 +5,12 @@ rate; ``MotorControl`` turns that into step frequency and left/right stride ampl
 inverse model of this physics model's gait -- the animal's knowledge of its own legs. There is
 no feedback loop pulling the body to the goal: what the legs then do is up to the physics.
 
-Gait tables, measured on the physics (4 s walks from standing, amplitude 1 for speed, left/right
-amplitudes 0.5/-0.5 for turning; ``tests/test_locomotion.py`` checks they still hold): forward
-speed = K_SPEED(f) * f * a, with f the step frequency and a the mean stride amplitude; yaw rate
-= K_YAW(f) * f * (a_R - a_L) (a longer left stride turns the insect clockwise).
+Gait tables, measured on the physics by ``python -m cyborgsim.studies.gait_tables`` (4 s walks
+from standing, measured over the last 2 s; amplitude 1 for speed, left/right amplitudes
+-0.5/+0.5, a turn in place, for turning; ``tests/test_behaviour.py`` checks that the goals are
+reached): forward speed = K_SPEED(f) * f * a, with f the step frequency and a the mean stride
+amplitude; yaw rate = K_YAW(f) * f * (a_R - a_L) (a longer left stride turns the insect
+clockwise).
 """
 
 from __future__ import annotations
@@ -21,11 +23,11 @@ from cyborgsim.cpg import MAX_STEP_FREQUENCY_HZ, CpgInput
 
 GAIT_TABLE_FREQUENCY_HZ = np.array([1.5, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12], dtype=float)
 # forward speed per (step frequency x amplitude), m/s per Hz
-K_SPEED_MPS_PER_HZ = 0.01 * np.array([1.137, 1.142, 1.152, 1.183, 1.221, 1.253, 1.281, 1.296,
-                                      1.306, 1.317, 1.322, 1.330])
+K_SPEED_MPS_PER_HZ = 0.01 * np.array([1.157, 1.157, 1.173, 1.193, 1.212, 1.228, 1.244, 1.26,
+                                      1.272, 1.279, 1.283, 1.286])
 # yaw rate per (step frequency x amplitude difference), rad/s per Hz
-K_YAW_RADPS_PER_HZ = np.radians([13.02, 13.11, 13.45, 13.76, 13.96, 14.27, 14.54, 14.77,
-                                 14.91, 14.93, 15.53, 15.93])
+K_YAW_RADPS_PER_HZ = np.radians([16.64, 16.76, 16.98, 17.22, 17.46, 17.66, 17.84, 18.01,
+                                 18.13, 18.2, 18.3, 18.36])
 _SPEED_AT_UNIT_AMPLITUDE = K_SPEED_MPS_PER_HZ * GAIT_TABLE_FREQUENCY_HZ
 _YAW_AT_UNIT_DIFFERENCE = K_YAW_RADPS_PER_HZ * GAIT_TABLE_FREQUENCY_HZ
 

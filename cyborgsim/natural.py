@@ -1,8 +1,8 @@
 """Natural walking (no stimulation): the finite-state machine of SPEC section 6, with the
 insect's innate obstacle negotiation (SPEC section 5).
 
-Free walking: straight walk of length L at the insect's natural speed -> turn on the spot by a
-von Mises angle whose sign repeats the last free turn's with P_persist (wall-following turns and
+Free walking: straight walk of length L at the insect's natural speed -> turn (in place, or
+walking on along an arc: ``in_place_turn_share``) by a von Mises angle whose sign repeats the last free turn's with P_persist (wall-following turns and
 exits do not count) -> decision: with P_stop a stop of T_stop, then the next walk. Wall capture:
 an antenna senses a wall within 2 cm -> wall following (the wall kept on the side where it was
 sensed, by steering on that antenna's reading); along the wall the insect alternates walks of L
@@ -70,9 +70,17 @@ class NaturalWalkParams:
     # Turn-angle concentration: chosen so that the median |alpha| is 36.6 deg (kappa = 1.48),
     # the one heading change of this species the source quantifies (beta); rounded to 1.5.
     turn_kappa: float = 1.5
-    # Natural turning rate used to execute turns (on the spot): the stimulated rate
-    # (86.5 deg/s) scaled by natural/stimulated linear speed (2.0/8.4), rounded to 20 deg/s.
+    # Natural turning rate used to execute turns: the stimulated rate (86.5 deg/s) scaled by
+    # natural/stimulated linear speed (2.0/8.4), rounded to 20 deg/s.
     turn_rate_dps: float = 20.0
+    # Share of turns (free turns, wall exits, turns away from a blocking hand) made in place;
+    # the others are made walking on at the insect's natural speed along an arc (radius v /
+    # turn rate, ~6 cm at 2 cm/s). Cockroaches do both (Jindrich & Full 1999 turning while
+    # running; Franklin, Bell & Jander 1981 turning in place), but neither source, nor the
+    # source paper's state machine, gives the share in free exploration: open, 0.5 states
+    # that, and 0 or 1 give the two pure cases. The step pattern of either kind is the CPG's
+    # (cyborgsim.cpg: stance feet follow the arcs of the turn about its centre).
+    in_place_turn_share: float = 0.5
     min_walk_speed_mps: float = 0.005  # per-walk speeds below this are redrawn (cohort floor)
     # Wall following: keep the wall-side antenna reading here. Along a wall, the antenna at 30
     # deg from the midline and 3 mm off it then holds the thorax 2.5 cm from the wall, just
@@ -105,7 +113,8 @@ class NaturalWalkParams:
     sensor_cutoff_m: float = 0.1  # rangefinder cut-off in cockroach.xml
 
     def __post_init__(self) -> None:
-        for name in ("turn_persistence", "stop_probability", "exit_probability"):
+        for name in ("turn_persistence", "stop_probability", "exit_probability",
+                     "in_place_turn_share"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name} must be a probability in [0, 1], got {value!r}")
@@ -146,7 +155,7 @@ class DrawLog:
 
 class State(enum.Enum):
     WALK = "walk"  # free straight walk
-    TURN = "turn"  # von Mises turn on the spot
+    TURN = "turn"  # von Mises turn, in place or walking on
     STOP = "stop"
     WALL_WALK = "wall_walk"  # walk along a wall
     WALL_EXIT = "wall_exit"  # departure turn away from the wall
@@ -212,6 +221,7 @@ class NaturalWalk:
         self.wall_side = 0
         self._odometer_m = 0.0
         self._climb_until_m = -math.inf
+        self.turn_in_place = True  # how the current (or last) turn is made
         self._last_t: float | None = None
         self._last_yaw: float | None = None
         self.drawn = DrawLog()
@@ -224,11 +234,11 @@ class NaturalWalk:
 
     @property
     def regime(self) -> str:
-        """Motion regime now (``cyborgsim.regimes.REGIMES``): every turn is made on the spot."""
+        """Motion regime now (``cyborgsim.regimes.REGIMES``)."""
         if self.state is State.STOP:
             return "stopped"
         if self.state in (State.TURN, State.WALL_EXIT):
-            return "turning_in_place"
+            return "turning_in_place" if self.turn_in_place else "walking_turn"
         return "walking"
 
     def interrupt(self, body: BodyState) -> None:
@@ -321,9 +331,10 @@ class NaturalWalk:
         self._timeout_s = 3.0 * self._length_m / self._speed_mps + self.params.give_up_s
 
     def _start_turn(self, state: State, angle_rad: float) -> None:
-        """Turn on the spot by angle_rad (+ counter-clockwise)."""
+        """Turn by angle_rad (+ counter-clockwise), in place with in_place_turn_share."""
         self._reset_segment(state)
         self._target_rad = angle_rad
+        self.turn_in_place = bool(self.rng.random() < self.params.in_place_turn_share)
         self._timeout_s = 3.0 * abs(angle_rad) / self._turn_rate + self.params.give_up_s
 
     def _decide(self, wall: bool) -> None:
@@ -365,13 +376,15 @@ class NaturalWalk:
         return self._forward(climbing)
 
     def _turn(self, left: float, right: float, climbing: bool, ds: float) -> MotorGoal:
-        """A free turn or a wall exit, on the spot; then a decision (stop or free walk)."""
+        """A free turn or a wall exit, in place or walking on; then a decision (stop or free
+        walk)."""
         if self._turned_rad * math.copysign(1.0, self._target_rad) >= abs(self._target_rad) \
                 or self._timed_out():
             self.wall_side = 0
             self._decide(wall=False)
             return self._resume(left, right, climbing, ds)
-        return MotorGoal(0.0, math.copysign(self._turn_rate, self._target_rad))
+        speed = 0.0 if self.turn_in_place else self.profile.natural_speed_mps
+        return MotorGoal(speed, math.copysign(self._turn_rate, self._target_rad))
 
     def _stop(self, left: float, right: float, climbing: bool, ds: float) -> MotorGoal:
         if self._elapsed_s >= self._stop_s:

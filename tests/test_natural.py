@@ -113,8 +113,7 @@ def run_free(seed: int, duration_s: float) -> list[Segment]:
     segments: list[Segment] = []
     while body.t < duration_s:
         goal = walker.step(body.state())
-        kind = ("walk" if goal.forward_speed_mps > 0 else
-                "turn" if goal.yaw_rate_radps != 0 else "stop")
+        kind = {State.WALK: "walk", State.TURN: "turn", State.STOP: "stop"}[walker.state]
         if not segments or segments[-1].kind != kind:
             segments.append(Segment(kind, 0.0, 0.0, 0.0))
         seg = segments[-1]
@@ -190,8 +189,7 @@ def test_draw_log_holds_what_the_machine_did() -> None:
     previous = None
     while body.t < 3000.0:
         goal = walker.step(body.state())
-        kind = ("walk" if goal.forward_speed_mps > 0 else
-                "turn" if goal.yaw_rate_radps != 0 else "stop")
+        kind = {State.WALK: "walk", State.TURN: "turn", State.STOP: "stop"}[walker.state]
         if kind != previous and previous == "turn":
             turns.append(turned)
         if kind != previous and kind == "stop":
@@ -531,9 +529,10 @@ def _physics_walk(arena: InsectArena, placement: InsectPlacement, duration_s: fl
 
 
 def test_physics_walk_in_a_1m_box_stays_mostly_along_walls() -> None:
+    # Without stops: two 36 +- 24 s stops would fill most of the 150 s with standing still.
     rows, _, following = _physics_walk(InsectArena(size_m=(1.0, 1.0)),
                                        InsectPlacement(x_m=0.3, y_m=0.1, yaw_deg=20.0),
-                                       150.0, NaturalWalkParams())
+                                       150.0, NaturalWalkParams(stop_probability=0.0))
     wall_distance = 0.5 - np.maximum(np.abs(rows[:, 1]), np.abs(rows[:, 2]))
     assert np.mean(wall_distance < 0.04) > 0.5
     assert np.mean(following) > 0.5

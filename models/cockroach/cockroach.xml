@@ -17,12 +17,13 @@
         <geom type="ellipsoid" rgba="0.35 0.2 0.1 1"/>
       </default>
       <default class="leg">
-        <joint type="hinge" armature="5e-8" damping="1e-4" limited="true"/>
+        <!-- armature: the isolated leg's passive response of Dudek & Full 2007 (README, "Legs") -->
+        <joint type="hinge" armature="2.5e-7" damping="1e-4" limited="true"/>
         <geom type="capsule" size="0.0006" contype="0" conaffinity="0" group="1"
               rgba="0.3 0.15 0.08 1"/>
         <intvelocity kp="0.01" inheritrange="1"/>
         <default class="coxa_yaw">
-          <joint axis="0 0 1" range="-60 60"/>
+          <joint axis="0 0 1" range="-60 60" armature="3.75e-7"/>
           <intvelocity kp="0.015"/>
         </default>
         <default class="femur_pitch">
