@@ -67,6 +67,19 @@ def band_radiance(
     return out.reshape(t_k.shape)
 
 
+def band_spectrum(
+    temperature_c: float, low_m: float = BAND_LOW_M, high_m: float = BAND_HIGH_M
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Wavelength nodes (m) and weights (W m^-2 sr^-1) of a black body's band radiance:
+    ``sum(f(lam) * w)`` is the integral of f(lambda) B(lambda, T) over [low_m, high_m], the
+    same quadrature as :func:`band_radiance` (so ``w.sum()`` is the band radiance)."""
+    lam, weights = _quadrature(low_m, high_m)
+    t_k = float(temperature_c) - ABSOLUTE_ZERO_C
+    if t_k <= 0.0:
+        raise ValueError(f"temperature {temperature_c} C is at or below absolute zero")
+    return lam, weights * _planck_spectral_radiance(lam, np.float64(t_k))
+
+
 @lru_cache(maxsize=4)
 def _lut(low_m: float, high_m: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     temps_c = np.arange(_LUT_LOW_C, _LUT_HIGH_C + 0.5 * _LUT_STEP_K, _LUT_STEP_K)
