@@ -145,6 +145,18 @@ CASES = [
     Case("camera-unknown-field",
          {"s.toml": _with(extra="\n[thermal.camera]\nzoom = 2\n")}, SCEN, 2,
          ("unknown key 'thermal.camera.zoom'",)),
+    Case("camera-f-number-below-half",
+         {"s.toml": _with(extra="\n[thermal.camera]\nf_number = 0.3\n")}, SCEN, 2,
+         ("s.toml", "thermal.camera.f_number", "out of range", ">= 0.5")),
+    Case("camera-pixel-pitch-zero",
+         {"s.toml": _with(extra="\n[thermal.camera]\npixel_pitch_um = 0\n")}, SCEN, 2,
+         ("s.toml", "thermal.camera.pixel_pitch_um", "out of range", "> 0.0")),
+    Case("camera-aberration-negative",
+         {"s.toml": _with(extra="\n[thermal.camera]\naberration_sigma_px = -0.5\n")}, SCEN,
+         2, ("s.toml", "thermal.camera.aberration_sigma_px", "out of range", ">= 0.0")),
+    Case("camera-blur-is-derived-not-set",
+         {"s.toml": _with(extra="\n[thermal.camera]\nblur_sigma_px = 0.5\n")}, SCEN, 2,
+         ("s.toml", "unknown key 'thermal.camera.blur_sigma_px'", "f_number")),
     # --- what the README promises: unknown key, wrong type, out of range, misplaced thermal
     # object, missing file, unknown name
     Case("unknown-key", {"s.toml": _with(("seed = 0", "seed = 0\ncolour = 'red'"))}, SCEN, 2,

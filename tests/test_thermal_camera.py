@@ -14,6 +14,8 @@ import mujoco
 import numpy as np
 import pytest
 from dm_control import mjcf
+from scipy.optimize import curve_fit
+from scipy.special import j1
 
 from controllers.blob import thermal_info_pct
 from cyborgsim.constants import REPO_ROOT
@@ -28,9 +30,11 @@ from cyborgsim.thermal import (
 )
 from cyborgsim.thermal.backends import egl_selected
 from cyborgsim.thermal.bench import reference_scene
+from cyborgsim.thermal.camera import AIRY_SIGMA_PER_LAMBDA_N, MIN_FILTER_SIGMA_PX
 
+# Noise-free. Its lens blur (diffraction at f/0.8, 0.04 px) is below the filter threshold, so
+# its frames are the sharp pixel averages.
 QUIET = ThermalCameraConfig(noise=False)
-SHARP = ThermalCameraConfig(noise=False, blur_sigma_px=0.0)
 
 
 def _world(build, ambient_c: float = 25.0, rig_pos=(0.0, 0.0, 1.0), **scene_kw):
@@ -65,7 +69,7 @@ def _centroid(frame: np.ndarray, ambient_c: float = 25.0) -> tuple[float, float]
 ])
 def test_image_convention_left_is_left_and_row_zero_is_up(y, z, expect) -> None:
     model, data, scene = _world(_hot_sphere((3.0, y, z)))
-    frame = ThermalCamera(scene, "rig_camera", SHARP, backend="raycast").capture(model, data, 0)
+    frame = ThermalCamera(scene, "rig_camera", QUIET, backend="raycast").capture(model, data, 0)
     u, v = _centroid(frame)
     assert {"left": u < 16, "right": u > 17, "top": v < 16, "bottom": v > 17}[expect]
 
@@ -74,7 +78,7 @@ def test_image_convention_left_is_left_and_row_zero_is_up(y, z, expect) -> None:
 def test_pinhole_projection_puts_a_point_at_the_predicted_column(angle_deg: float) -> None:
     a = math.radians(angle_deg)
     model, data, scene = _world(_hot_sphere((4.0, 4.0 * math.tan(a), 1.0), radius=0.1))
-    frame = ThermalCamera(scene, "rig_camera", SHARP, backend="raycast").capture(model, data, 0)
+    frame = ThermalCamera(scene, "rig_camera", QUIET, backend="raycast").capture(model, data, 0)
     u, v = _centroid(frame)
     # Image x = -tan(bearing) (left of the axis is negative x); column centres at u = 1..32.
     u_expected = (-math.tan(a) + 1.0) * 16.0 + 0.5
@@ -86,7 +90,7 @@ def test_a_person_filling_pixels_reads_within_the_skin_and_clothing_range() -> N
     def build(root, scene):
         scene.add(add_thermal_object(root, "person_standing", "p", (1.2, 0.0, 0.0), math.pi))
     model, data, scene = _world(build, rig_pos=(0.0, 0.0, 1.1))
-    cam = ThermalCamera(scene, "rig_camera", SHARP, backend="raycast")
+    cam = ThermalCamera(scene, "rig_camera", QUIET, backend="raycast")
     frame = cam.capture(model, data, 0.0)
     person = scene.objects["p"]
     ids = [scene.geom_id(model, f"p_{part.part}") for part in person.parts]
@@ -217,8 +221,112 @@ def test_config_validation_names_the_allowed() -> None:
     assert ThermalCameraConfig.from_mapping({"visible_groups": [0]}).visible_groups == (0,)
     with pytest.raises(ValueError, match="may not include 1 or 2"):
         ThermalCameraConfig(visible_groups=(0, 2))
+    with pytest.raises(ValueError, match=r"f_number must be >= 0\.5"):
+        ThermalCameraConfig(f_number=0.3)
+    with pytest.raises(ValueError, match="pixel_pitch_um must be > 0"):
+        ThermalCameraConfig(pixel_pitch_um=0.0)
+    with pytest.raises(ValueError, match="aberration_sigma_px must be >= 0"):
+        ThermalCameraConfig(aberration_sigma_px=-0.1)
+    with pytest.raises(ValueError, match="unknown key 'blur_sigma_px'"):  # derived, not set
+        ThermalCameraConfig.from_mapping({"blur_sigma_px": 0.5})
+    with pytest.raises(ValueError, match=r"'f_number' = 0\.3 is out of range"):
+        ThermalCameraConfig.from_mapping({"f_number": 0.3})
     with pytest.raises(ValueError, match="unknown thermal backend"):
         ThermalCamera(ThermalScene(), backend="vulkan")
+
+
+# Physical constants for the independent PSF computation below (CODATA 2018, exact).
+PLANCK_J_S, LIGHT_M_S, BOLTZMANN_J_K = 6.62607015e-34, 299_792_458.0, 1.380649e-23
+
+
+def _airy(r: np.ndarray, lambda_n: np.ndarray) -> np.ndarray:
+    """Unit-energy Airy pattern (per unit area) at radius ``r`` for wavelength * f-number
+    ``lambda_n`` (same length unit; broadcasts)."""
+    x = np.pi * np.maximum(r, 1e-9) / lambda_n
+    return np.pi / (4.0 * lambda_n**2) * (2.0 * j1(x) / x) ** 2
+
+
+def _band_airy(r_um: np.ndarray, f_number: float, scene_k: float = 300.15) -> np.ndarray:
+    """The 8-14 um band's diffraction PSF: Airy patterns weighted by a black body's spectral
+    radiance (Planck's law written out here, not the project's radiometry)."""
+    lam_um = np.linspace(8.0, 14.0, 61)
+    c2_um_k = PLANCK_J_S * LIGHT_M_S / BOLTZMANN_J_K * 1e6
+    planck = 1.0 / (lam_um**5 * np.expm1(c2_um_k / (lam_um * scene_k)))
+    return _airy(r_um[..., None], lam_um * f_number) @ planck / planck.sum()
+
+
+def _fitted_sigma(psf, half_width: float, guess: float) -> float:
+    """Sigma of the Gaussian of the same peak fitted by least squares to ``psf(r)`` on a 2-D
+    grid of +- half_width."""
+    axis = np.linspace(-half_width, half_width, 201)
+    r = np.hypot(*np.meshgrid(axis, axis)).ravel()
+    values = psf(r)
+    peak = values.max()
+    (sigma,), _ = curve_fit(lambda rr, s: peak * np.exp(-rr**2 / (2.0 * s**2)), r, values,
+                            p0=[guess])
+    return float(sigma)
+
+
+def test_airy_core_gaussian_is_042_lambda_n() -> None:
+    # The textbook constant (0.21 lambda / NA) against a fit to the Airy pattern (lambda N = 1).
+    sigma = _fitted_sigma(lambda r: _airy(r, 1.0), 4.0, 0.5)
+    assert sigma == pytest.approx(AIRY_SIGMA_PER_LAMBDA_N, rel=0.01)
+
+
+@pytest.mark.parametrize("f_number", [0.8, 2.0])
+def test_diffraction_blur_matches_a_fit_to_the_band_airy_pattern(f_number: float) -> None:
+    cfg = ThermalCameraConfig(f_number=f_number)
+    fitted_um = _fitted_sigma(lambda r: _band_airy(r, f_number), 50.0 * f_number, 4.0 * f_number)
+    assert cfg.diffraction_sigma_px == pytest.approx(fitted_um / 90.0, rel=0.02)
+    assert cfg.blur_sigma_px == cfg.diffraction_sigma_px  # no aberrations by default
+
+
+def test_datasheet_optics_give_a_blur_of_four_hundredths_of_a_pixel() -> None:
+    cfg = ThermalCameraConfig()
+    assert (cfg.f_number, cfg.pixel_pitch_um, cfg.aberration_sigma_px) == (0.8, 90.0, 0.0)
+    # 0.42 * 0.8 * 10.48 um (band's effective wavelength at 300 K) / 90 um.
+    assert cfg.blur_sigma_px == pytest.approx(0.0391, abs=0.0005)
+
+
+def test_f_number_pitch_and_aberrations_set_the_blur() -> None:
+    base = ThermalCameraConfig()
+    assert ThermalCameraConfig(f_number=1.6).blur_sigma_px == pytest.approx(
+        2.0 * base.blur_sigma_px)
+    assert ThermalCameraConfig(pixel_pitch_um=45.0).blur_sigma_px == pytest.approx(
+        2.0 * base.blur_sigma_px)
+    assert ThermalCameraConfig(aberration_sigma_px=0.3).blur_sigma_px == pytest.approx(
+        math.hypot(base.diffraction_sigma_px, 0.3))
+    model, data, scene = _world(_hot_sphere((3.0, 0.0, 1.0), radius=0.1))
+
+    def frame(**optics) -> np.ndarray:
+        cfg = ThermalCameraConfig(noise=False, **optics)
+        return ThermalCamera(scene, "rig_camera", cfg, backend="raycast").radiance_frame(
+            model, data, 0.0)
+
+    sharp, slow = frame(), frame(f_number=16.0)  # f/16: 0.78 px
+    assert slow.max() < sharp.max() - 0.2 * (sharp.max() - sharp.min())
+    assert slow.sum() == pytest.approx(sharp.sum(), rel=1e-6)  # the blur moves, keeps power
+
+
+def test_blur_below_the_threshold_is_skipped_and_would_be_negligible() -> None:
+    model, data, scene = _world(_hot_sphere((3.0, 0.0, 1.0), radius=0.1))
+    diffraction = ThermalCameraConfig().diffraction_sigma_px
+
+    def camera(total_sigma_px: float) -> ThermalCamera:
+        aberration = math.sqrt(total_sigma_px**2 - diffraction**2)
+        cfg = ThermalCameraConfig(noise=False, aberration_sigma_px=aberration)
+        return ThermalCamera(scene, "rig_camera", cfg, backend="raycast")
+
+    sharp_cam = ThermalCamera(scene, "rig_camera", QUIET, backend="raycast")
+    sharp = sharp_cam.radiance_frame(model, data, 0.0)
+    assert sharp_cam.describe()["blur_filtered"] is False
+    below = camera(0.99 * MIN_FILTER_SIGMA_PX).radiance_frame(model, data, 0.0)
+    assert np.array_equal(below, sharp)
+    above_cam = camera(1.001 * MIN_FILTER_SIGMA_PX)
+    above = above_cam.radiance_frame(model, data, 0.0)
+    assert above_cam.describe()["blur_filtered"] is True
+    change = np.abs(above - sharp).max() / (sharp.max() - sharp.min())
+    assert 0.0 < change < 4.1e-4  # the documented bound, 4e-4 of the contrast
 
 
 def _agreement(model, data, scene, camera: str, t_s: float) -> float:

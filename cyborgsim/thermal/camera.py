@@ -14,8 +14,30 @@ Pipeline of one frame (SPEC sections 1 and 10):
    patch ellipsoid with normalised impact parameter b (0 at the centre, 1 at the rim) the patch
    opacity is opacity(t) * (1 - b^2)^2, scaled by the share of the chord that lies in front of
    the surface; patches blend back to front in order of centre distance.
-3. A small optical blur: Gaussian of ``blur_sigma_px`` on the radiance image (OpenCV,
-   replicated border).
+3. Lens blur, from the L2.1 optics (SPEC section 10: f/0.8, pixel pitch 90 um; the pixel's own
+   box aperture is step 2's solid-angle average and is not counted again). A circular aperture
+   at f-number N images a point as the Airy pattern I(r) = (2 J1(x) / x)^2, x = pi r /
+   (lambda N) (Born & Wolf, Principles of Optics, section 8.5), whose core a Gaussian of sigma =
+   0.21 lambda / NA = 0.42 lambda N fits (NA = 1 / (2 N); Zhang, Zerubia & Olivo-Marin,
+   Appl. Opt. 46, 1819 (2007); a least-squares fit to the peak-normalised 2-D pattern gives
+   0.421). The thermopile responds to power at every wavelength of its 8-14 um band, so the
+   band's PSF is the mean of the monochromatic ones (each of unit energy) weighted by the
+   scene's spectral radiance, taken as a ``PSF_SCENE_C`` = 27 C (300 K) black body (rooms and
+   people are 20-37 C). Its core is replaced by the unit-energy Gaussian of the same peak
+   height: 1 / sigma^2 = <1 / sigma(lambda)^2>, i.e. sigma = 0.42 N lambda_eff with lambda_eff =
+   <lambda^-2>^(-1/2) = 10.48 um (a flat weighting gives 1 % more; a least-squares fit of a
+   Gaussian of its peak to the band's Airy pattern 1 % less; the weighted rms of sigma(lambda)
+   would be 5 % more, set by the long-wave tails rather than the core). At f/0.8 and 90 um:
+   sigma = 3.52 um = 0.039 px. (The formula is paraxial, an approximation at NA ~ 0.6,
+   immaterial at this width.) The datasheet gives no MTF, so aberrations and defocus are an open
+   ``aberration_sigma_px`` (default 0: diffraction only); the total ``blur_sigma_px`` is the
+   root-sum-square. The Gaussian is applied to the pixel image (OpenCV, replicated border) from
+   ``MIN_FILTER_SIGMA_PX`` = 0.23 px, where the sampled kernel's neighbour tap reaches 1e-4 of
+   its centre. Below that it is skipped: it would change no pixel by more than 4e-4 of the
+   contrast around it (an isolated hot pixel, which loses to four neighbours), 8 mK for 20 K, a
+   twentieth of the NETD. What a filter on the pixel grid cannot represent, the spill of a
+   0.039 px PSF across pixel borders (at most 0.4 sigma = 1.6 % of an edge lying exactly on a
+   border, sigma^2 / 4 on average over edge positions), is not modelled.
 4. Sensor: a fixed-pattern offset per pixel (drawn once from ``camera_seed``) and temporal
    white noise, both added in radiance and expressed in kelvin at ``netd_reference_c``. The
    temporal sd is NETD * sqrt(frame_rate_hz / 1 Hz): NETD is quoted at 1 Hz and thermopile
@@ -31,6 +53,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from functools import lru_cache
 
 import cv2
 import mujoco
@@ -40,6 +63,7 @@ from cyborgsim.schema import Field, ScenarioError, Section, validate
 from cyborgsim.thermal.backends import BACKENDS, Backend, RayGrid, make_backend
 from cyborgsim.thermal.radiometry import (
     apparent_radiance,
+    band_spectrum,
     radiance_slope,
     temperature_from_radiance,
 )
@@ -47,6 +71,20 @@ from cyborgsim.thermal.scene import PatchState, ThermalScene
 
 SENSOR_MIN_C = -20.0  # HTPA32x32d object range, Heimann datasheet (SPEC section 10)
 SENSOR_MAX_C = 1000.0
+
+# L2.1 lens and pixel (Heimann HTPA32x32dL2.1/0.8 datasheet, SPEC section 10).
+F_NUMBER = 0.8
+PIXEL_PITCH_UM = 90.0
+# Gaussian sigma of the Airy core per lambda * N: 0.21 lambda / NA with NA = 1 / (2 N) (Zhang,
+# Zerubia & Olivo-Marin, Appl. Opt. 46, 1819 (2007), paraxial 2-D PSF).
+AIRY_SIGMA_PER_LAMBDA_N = 0.42
+# The spectrum that weights the band's PSF: a 300 K black body, the temperature of the scenes
+# (see the module docstring, step 3).
+PSF_SCENE_C = 27.0
+# The smallest sigma (px) that is filtered: the sampled Gaussian's neighbour tap,
+# exp(-1 / (2 sigma^2)), is NEGLIGIBLE_TAP of its centre there (0.23 px; module docstring).
+NEGLIGIBLE_TAP = 1e-4
+MIN_FILTER_SIGMA_PX = 1.0 / math.sqrt(2.0 * math.log(1.0 / NEGLIGIBLE_TAP))
 
 
 # The largest camera the model allows (px a side). The modelled sensor has 32; the largest
@@ -62,7 +100,9 @@ CAMERA_SECTION = Section({
     "resolution_px": Field(int, 32, 3, MAX_RESOLUTION_PX),
     "fov_deg": Field(float, 90.0, 0.0, 179.0, exclusive_minimum=True),
     "supersample": Field(int, 4, 1, MAX_SUPERSAMPLE),
-    "blur_sigma_px": Field(float, 0.5, 0.0, 10.0),
+    "f_number": Field(float, F_NUMBER, 0.5, 32.0),  # 0.5: NA = 1 in air
+    "pixel_pitch_um": Field(float, PIXEL_PITCH_UM, 0.0, 1000.0, exclusive_minimum=True),
+    "aberration_sigma_px": Field(float, 0.0, 0.0, 10.0),
     "netd_k": Field(float, 0.145, 0.0, 10.0),
     "netd_reference_rate_hz": Field(float, 1.0, 0.0, 1000.0, exclusive_minimum=True),
     "netd_reference_c": Field(float, 25.0, -50.0, 200.0),
@@ -92,6 +132,21 @@ def validate_camera_table(where: str, values: dict, prefix: str = "") -> dict:
     return out
 
 
+@lru_cache(maxsize=4)
+def psf_wavelength_um(scene_c: float = PSF_SCENE_C) -> float:
+    """Effective wavelength (um) of the band's PSF: <lambda^-2>^(-1/2) over 8-14 um, weighted
+    by the spectral radiance of a black body at ``scene_c`` (C)."""
+    lam_m, weights = band_spectrum(scene_c)
+    return 1e6 / math.sqrt(float(weights @ lam_m**-2 / weights.sum()))
+
+
+def diffraction_sigma_um(f_number: float, scene_c: float = PSF_SCENE_C) -> float:
+    """Gaussian sigma (um, in the image plane) of the band's diffraction-limited PSF at
+    ``f_number``: 0.42 N lambda_eff, the unit-energy Gaussian as high as the weighted mean of
+    the monochromatic ones (module docstring, step 3)."""
+    return AIRY_SIGMA_PER_LAMBDA_N * f_number * psf_wavelength_um(scene_c)
+
+
 @dataclass(frozen=True)
 class ThermalCameraConfig:
     """Parameters of the thermal camera (SI units; temperatures in C, NETD in K).
@@ -100,12 +155,18 @@ class ThermalCameraConfig:
     fixed_pattern_sd_k: sd of the per-pixel offset left after factory calibration. Open in
     the sources; 0.15 K, about one NETD, keeps it visible but below the temporal noise of a
     single 1 Hz frame.
+    f_number, pixel_pitch_um: the lens's f-number and the pixel pitch (um), from the
+    datasheet; they set the diffraction blur. aberration_sigma_px: Gaussian sigma (px) of
+    the lens's aberrations and defocus, added in quadrature. Open: the datasheet gives no
+    MTF, so the default 0 models diffraction only.
     """
 
     resolution_px: int = 32
     fov_deg: float = 90.0
     supersample: int = 4
-    blur_sigma_px: float = 0.5
+    f_number: float = F_NUMBER
+    pixel_pitch_um: float = PIXEL_PITCH_UM
+    aberration_sigma_px: float = 0.0
     netd_k: float = 0.145
     netd_reference_rate_hz: float = 1.0
     netd_reference_c: float = 25.0
@@ -125,7 +186,9 @@ class ThermalCameraConfig:
             (self.supersample <= MAX_SUPERSAMPLE, f"supersample must be <= {MAX_SUPERSAMPLE}"),
             (self.supersample >= 1, "supersample must be >= 1 (the SPEC asks for >= 4)"),
             (0.0 < self.fov_deg < 180.0, "fov_deg must be in (0, 180)"),
-            (self.blur_sigma_px >= 0.0, "blur_sigma_px must be >= 0"),
+            (self.f_number >= 0.5, "f_number must be >= 0.5 (NA = 1 / (2 N) <= 1 in air)"),
+            (self.pixel_pitch_um > 0.0, "pixel_pitch_um must be > 0"),
+            (self.aberration_sigma_px >= 0.0, "aberration_sigma_px must be >= 0"),
             (self.netd_k >= 0.0 and self.fixed_pattern_sd_k >= 0.0, "noise sds must be >= 0"),
             (0.0 < self.frame_rate_hz <= 60.0, "frame_rate_hz must be in (0, 60] Hz "
              "(the HTPA32x32d runs at up to 60 Hz full frame)"),
@@ -151,6 +214,17 @@ class ThermalCameraConfig:
     def temporal_noise_sd_k(self) -> float:
         """Temporal noise sd (K) at the configured frame rate: NETD * sqrt(rate / 1 Hz)."""
         return self.netd_k * math.sqrt(self.frame_rate_hz / self.netd_reference_rate_hz)
+
+    @property
+    def diffraction_sigma_px(self) -> float:
+        """Gaussian sigma (px) of the lens's diffraction over the band (module docstring)."""
+        return diffraction_sigma_um(self.f_number) / self.pixel_pitch_um
+
+    @property
+    def blur_sigma_px(self) -> float:
+        """Gaussian sigma (px) of the whole lens blur: diffraction and aberrations in
+        quadrature."""
+        return math.hypot(self.diffraction_sigma_px, self.aberration_sigma_px)
 
     @property
     def period_s(self) -> float:
@@ -325,7 +399,7 @@ class ThermalCamera:
             )
         frame = self.grid.pixel_average(sub)
         sigma = self.config.blur_sigma_px
-        if sigma > 0.0:
+        if sigma >= MIN_FILTER_SIGMA_PX:
             frame = cv2.GaussianBlur(frame, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
         return frame
 
@@ -363,6 +437,9 @@ class ThermalCamera:
             "backend_request": self.backend_request,
             "camera": self.camera,
             "temporal_noise_sd_k": self.config.temporal_noise_sd_k,
+            "diffraction_sigma_px": self.config.diffraction_sigma_px,
+            "blur_sigma_px": self.config.blur_sigma_px,
+            "blur_filtered": self.config.blur_sigma_px >= MIN_FILTER_SIGMA_PX,
         }
 
 
