@@ -33,9 +33,11 @@ ROOT = Path(__file__).resolve().parents[1]
 # A fixed held-out set for the shipped model: a seed the training (seed 1) and the study
 # (1000 + seed, 2000 + seed) never use, at the 0.5-1.5 m band of the issue's >= 90 % goal.
 TEST_SEED = 4242
-TEST_SCENES = 60
-# 120 frames: a classifier at the study's held-out accuracy passes with a wide margin; one at
-# chance (50 %) or a broken feature pipeline cannot.
+TEST_SCENES = 200
+# About 370 frames (200 scenes): the sampling sd of a 90 % classifier's accuracy is then 1.6 %,
+# so one at the study's held-out accuracy passes 85 % with a 3-sd margin (the former 60 scenes,
+# 111 frames, left 1.7 sd: the retrained model scored 84.7 % there and 91.5 % on the study's
+# 1420 frames); one at chance (50 %) or a broken feature pipeline cannot.
 MIN_TEST_ACCURACY = 0.85
 
 
