@@ -1,14 +1,14 @@
 """Natural walking (no stimulation): the finite-state machine of SPEC section 6, with the
 insect's innate obstacle negotiation (SPEC section 5).
 
-Free walking: straight walk of length L at the insect's natural speed -> turn (in place, or
-walking on along an arc: ``in_place_turn_share``) by a von Mises angle whose sign repeats the last free turn's with P_persist (wall-following turns and
-exits do not count) -> decision: with P_stop a stop of T_stop, then the next walk. Wall capture:
-an antenna senses a wall within 2 cm -> wall following (the wall kept on the side where it was
-sensed, by steering on that antenna's reading); along the wall the insect alternates walks of L
-and stops of T_stop (chosen with P_stop) and, at each decision, leaves with P_exit, turning the
-departure angle beta away from the wall. A stimulus interrupts the machine; it resumes with a
-fresh free walk.
+Free walking: straight walk of length L at the insect's natural speed -> turn (in place, or walking
+on along an arc: ``in_place_turn_share``) by a von Mises angle whose sign repeats the last free
+turn's with P_persist (wall-following turns and exits do not count) -> decision: with P_stop a stop
+of T_stop, then the next walk. Wall capture: an antenna senses a wall within 2 cm -> wall following
+(the wall kept on the side where it was sensed, by steering on that antenna's reading); along the
+wall the insect alternates walks of L and stops of T_stop (chosen with P_stop) and, at each
+decision, leaves with P_exit, turning the departure angle beta away from the wall. A stimulus
+interrupts the machine; it resumes with a fresh free walk.
 
 A *decision* is the end of a straight walk, free or along a wall: in free walking the turn
 follows it, along a wall the P_exit draw; either way a stop (P_stop) may then precede the next
@@ -73,7 +73,8 @@ class NaturalWalkParams:
     # Natural turning rate used to execute turns: the stimulated rate (86.5 deg/s) scaled by
     # natural/stimulated linear speed (2.0/8.4), rounded to 20 deg/s.
     turn_rate_dps: float = 20.0
-    # Share of turns (free turns, wall exits, turns away from a blocking hand) made in place;
+    # Share of free turns and wall exits made in place (a turn away from a blocking hand is
+    # always made in place: the way ahead is blocked);
     # the others are made walking on at the insect's natural speed along an arc (radius v /
     # turn rate, ~6 cm at 2 cm/s). Cockroaches do both (Jindrich & Full 1999 turning while
     # running; Franklin, Bell & Jander 1981 turning in place), but neither source, nor the
@@ -252,11 +253,12 @@ class NaturalWalk:
 
     def blocked(self, angle_rad: float) -> None:
         """Something blocks the way (the experimenter's hand, cyborgsim.experimenter): the
-        current segment is dropped and the insect turns by angle_rad (+ counter-clockwise) as
-        it makes its own turns, then decides (stop or walk) as after any turn. Not a free turn:
-        neither logged in ``drawn`` nor counted for turn persistence."""
+        current segment is dropped and the insect turns in place (the way ahead is blocked) by
+        angle_rad (+ counter-clockwise) as it makes its own turns, then decides (stop or walk)
+        as after any turn. Not a free turn: neither logged in ``drawn`` nor counted for turn
+        persistence."""
         self.wall_side = 0
-        self._start_turn(State.TURN, angle_rad)
+        self._start_turn(State.TURN, angle_rad, in_place=True)
 
     def step(self, body: BodyState) -> MotorGoal:
         """Advance the machine by the time since the last call; the locomotion goal now."""
@@ -330,11 +332,14 @@ class NaturalWalk:
         self._lost_m = 0.0
         self._timeout_s = 3.0 * self._length_m / self._speed_mps + self.params.give_up_s
 
-    def _start_turn(self, state: State, angle_rad: float) -> None:
-        """Turn by angle_rad (+ counter-clockwise), in place with in_place_turn_share."""
+    def _start_turn(self, state: State, angle_rad: float, in_place: bool | None = None) -> None:
+        """Turn by angle_rad (+ counter-clockwise): in place with in_place_turn_share, or as
+        given (a blocked way leaves only a turn in place)."""
         self._reset_segment(state)
         self._target_rad = angle_rad
-        self.turn_in_place = bool(self.rng.random() < self.params.in_place_turn_share)
+        if in_place is None:
+            in_place = bool(self.rng.random() < self.params.in_place_turn_share)
+        self.turn_in_place = in_place
         self._timeout_s = 3.0 * abs(angle_rad) / self._turn_rate + self.params.give_up_s
 
     def _decide(self, wall: bool) -> None:

@@ -92,3 +92,20 @@ def test_natural_walk_reports_its_regime() -> None:
     for state, regime in expected.items():
         walk.state = state
         assert walk.regime == regime
+    for state in (State.TURN, State.WALL_EXIT):
+        walk.state = state
+        for in_place, regime in ((True, "turning_in_place"), (False, "walking_turn")):
+            walk.turn_in_place = in_place
+            assert walk.regime == regime
+
+
+def test_about_half_the_free_turns_are_made_in_place_and_blocked_turns_all() -> None:
+    walk = NaturalWalk(cohort(1)[0], np.random.default_rng(7))
+    kinds = []
+    for _ in range(400):
+        walk._end_free_walk()
+        kinds.append(walk.turn_in_place)
+    assert 0.4 < np.mean(kinds) < 0.6  # in_place_turn_share 0.5
+    for _ in range(20):
+        walk.blocked(0.5)
+        assert walk.turn_in_place

@@ -43,7 +43,11 @@ def test_blob_study_writes_the_summary_and_plots(tmp_path: Path) -> None:
         assert 0.0 <= r["accuracy"] <= 1.0 and 0.0 <= r["outdoor_rule_pass_rate"] <= 1.0
         assert r["n_frames"] == 25
     info = [r["thermal_info_pct"] for r in rows]
-    assert all(a >= b for a, b in itertools.pairwise(info))
+    # Falls with distance; far out, where the person covers ~2 px and the lens blur is the
+    # diffraction limit (~0.04 px), the mean of 25 frames may rise by a fraction of a pixel.
+    one_pixel_pct = 100.0 / 1024
+    assert all(a >= b - 0.5 * one_pixel_pct for a, b in itertools.pairwise(info))
+    assert info[0] > 10 * info[-1]
     assert info[0] > 4.9 > info[2]  # close up only: the Phase II -> III threshold
     assert rows[0]["accuracy"] >= 0.9
     assert (tmp_path / "blob_vs_distance.png").stat().st_size > 10_000
