@@ -126,7 +126,8 @@ class Cockroach(composer.Entity):
 
     @functools.cached_property
     def true_linacc_sensor(self) -> mjcf.Element:
-        """World-frame linear acceleration of the IMU site, gravity excluded (ground truth)."""
+        """World-frame linear acceleration of the IMU site (ground truth; MuJoCo's framelinacc,
+        which reads +9.81 m/s^2 up at rest)."""
         return self._mjcf_root.find("sensor", "imu_true_linacc")
 
     @functools.cached_property

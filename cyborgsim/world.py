@@ -130,7 +130,9 @@ class PhysicsWorld:
         self.imu_block = self._imu_block[:, :, 0:6]  # accel and gyro side by side
         self.accel_block = self._imu_block[:, :, 0:3]  # true specific force, IMU frame, m/s^2
         self.gyro_block = self._imu_block[:, :, 3:6]  # true angular velocity, IMU frame, rad/s
-        # Ground truth for studies: world-frame linear acceleration, gravity excluded, m/s^2.
+        # Ground truth for studies: world-frame linear acceleration, m/s^2, with gravity's
+        # reaction (reads +9.81 up at rest, like the specific force; constant, so variances
+        # and spectra are unaffected).
         self.linacc_block = self._imu_block[:, :, 10:13]
         # Cached views: the bindings build a new array object on every attribute access.
         self._ctrl = self.data.ctrl

@@ -66,3 +66,15 @@ def test_turns_reach_the_goal_rate_and_shake_the_body_like_walking(speed: float)
     assert 0.5 * walk_var < turn_var < 1.5 * walk_var
     if speed == 0.0:  # in place: the stance feet follow the arcs, the body stays put
         assert np.linalg.norm(pos[-1] - pos[200]) < 0.02
+
+
+@pytest.mark.parametrize("name", ["run_8.4cmps", "turn_86.5dps"])
+def test_stimulated_onsets_shake_no_more_than_the_gaits_they_join(name: str) -> None:
+    """An onset passes from walking to the response's gait without a transient: no 1 s window
+    around it varies much more than the faster of the two steady gaits (within 50 %; before the
+    stance feet were planted, a turn onset reached 4x its steady gait)."""
+    from cyborgsim.studies.gait import TRANSITIONS, transition
+
+    t = transition(TRANSITIONS[name])
+    assert t["steady_window_var"] > t["natural_window_var"]  # the response shakes more
+    assert t["max_window_var_around_change"] < 1.5 * t["steady_window_var"]

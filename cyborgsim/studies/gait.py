@@ -1,7 +1,8 @@
 """Gait study: does body vibration grow with walking speed, at the stepping frequency?
 
 The insect walks straight at constant CPG input for each stepping frequency. From the IMU
-site's true linear acceleration (world frame, gravity excluded, low-passed at 40 Hz and taken
+site's true linear acceleration (world frame, gravity's constant +9.81 m/s^2 on z included and
+removed by the variance and the mean-removed spectrum; low-passed at 40 Hz and taken
 at the IMU's 100 Hz, as an ideal IMU would deliver it) we measure its variance and dominant
 frequency, and from the thorax trajectory the mean speed.
 
@@ -12,6 +13,11 @@ stride, every second step). ``psd_peak_frequency_hz`` is the largest peak of the
 summed over axes; with impulsive foot contacts it may sit on a harmonic of the step frequency,
 and ``psd_peak_harmonic`` says which. ``power_share_below_10hz`` is the share of that
 spectrum's power below 10 Hz (SPEC section 2: most of it, for a real insect).
+``vertical_peak_to_peak_mps2`` is Full & Tu's accelerometer-backpack measure (SPEC section 10:
+~11.5 m/s^2 at 37 cm/s and 24.5 steps/s on a rigid floor). ``transitions``: from natural
+walking into a stimulated run, a stimulated turn and a stop, the largest 1 s window variance
+around the change against walking before and the new gait's steady state (an onset that
+shakes the body more than either is a transient).
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ from scipy import stats
 from cyborgsim.arenas import InsectArena
 from cyborgsim.cpg import CpgInput
 from cyborgsim.interrupts import signals_deferred
+from cyborgsim.locomotion import MotorControl, MotorGoal
 from cyborgsim.outputs import report_progress, write_json
 from cyborgsim.signals import (
     dominant_frequency_hz,
@@ -51,6 +58,7 @@ class GaitRun:
     psd_peak_frequency_hz: float  # largest peak of the PSD summed over axes
     axis_psd_peak_frequency_hz: tuple[float, float, float]
     straightness: float  # net displacement / path length
+    vertical_peak_to_peak_mps2: float  # mean over steps of max - min vertical acceleration
     freqs_hz: np.ndarray
     psd: np.ndarray
 
@@ -77,12 +85,52 @@ def walk_at(step_frequency_hz: float, duration_s: float = 20.0, settle_s: float 
     stride_points = np.vstack([pos[::10], pos[-1:]])
     path = float(np.sum(np.linalg.norm(np.diff(stride_points, axis=0), axis=1)))
     freqs, psd = power_spectrum(acc, 100.0)
+    per_step = max(1, round(100.0 / step_frequency_hz))
+    steps = acc[:len(acc) // per_step * per_step, 2].reshape(-1, per_step)
     axis_peaks = tuple(dominant_frequency_hz(*power_spectrum(acc[:, i], 100.0))
                        for i in range(3))
     return GaitRun(step_frequency_hz, net / elapsed_s, float(acc.var(axis=0).sum()),
                    repetition_frequency_hz(acc[:, 2], 100.0),
                    dominant_frequency_hz(freqs, psd), axis_peaks,
-                   net / path if path > 0 else 0.0, freqs, psd)
+                   net / path if path > 0 else 0.0,
+                   float(np.mean(steps.max(axis=1) - steps.min(axis=1))), freqs, psd)
+
+
+NATURAL_GOAL = MotorGoal(0.02, 0.0)  # the population's natural walking (SPEC section 6)
+# From natural walking to each goal (SPEC section 6 population means): a run (both cerci), a
+# turn (one cercus, at the natural speed, as cyborgsim.stimulation makes it) and a stop.
+TRANSITIONS = {"run_8.4cmps": MotorGoal(0.084, 0.0),
+               "turn_86.5dps": MotorGoal(0.02, float(np.radians(86.5))),
+               "stop": MotorGoal(0.0, 0.0)}
+TRANSITION_BEFORE_S = 4.0
+TRANSITION_AFTER_S = 4.0
+
+
+def transition(goal: MotorGoal) -> dict:
+    """Natural walking, then the goal (through the motor control, as the brain drives it):
+    1 s window variances ((m/s^2)^2) before, around and after the change, and the peak
+    |a| (m/s^2, about the natural walk's mean) after the change and while walking before."""
+    world = PhysicsWorld(InsectArena(size_m=(4.0, 4.0)),
+                         [InsectPlacement(x_m=-1.0, y_m=0.0, yaw_deg=0.0)])
+    motor = MotorControl()
+    linacc = []
+    for g, seconds in ((NATURAL_GOAL, TRANSITION_BEFORE_S), (goal, TRANSITION_AFTER_S)):
+        for _ in range(round(seconds / world.control_timestep_s)):
+            world.step([motor.command(g)])
+            linacc.append(world.linacc_block[0].copy())
+    acc = to_imu_rate(np.concatenate(linacc), 1.0 / world.physics_timestep_s)
+    change = round(TRANSITION_BEFORE_S * 100)
+
+    def window_var(start: int) -> float:
+        return float(acc[start:start + 100].var(axis=0).sum())
+    around = [window_var(k) for k in range(change - 50, change + 151, 10)]
+    norm = np.linalg.norm(acc - acc[:change].mean(axis=0), axis=1)  # gravity's +9.81 removed
+    return {"natural_window_var": float(np.mean([window_var(k) for k in (200, 300)])),
+            "max_window_var_around_change": max(around),
+            "steady_window_var": float(np.mean([window_var(k) for k in
+                                                (change + 200, change + 300)])),
+            "peak_abs_accel_after_change_mps2": float(norm[change:change + 150].max()),
+            "peak_abs_accel_natural_mps2": float(norm[100:change].max())}
 
 
 def run_gait_study(out_dir: Path, frequencies_hz: tuple[float, ...] = DEFAULT_FREQUENCIES_HZ,
@@ -90,18 +138,23 @@ def run_gait_study(out_dir: Path, frequencies_hz: tuple[float, ...] = DEFAULT_FR
     """Walk at each frequency; write summary.json and gait.png. Ctrl-C or SIGTERM stops it:
     the finished frequencies are kept and the summary says ``"interrupted": true``."""
     runs: list[GaitRun] = []
+    transitions: dict[str, dict] = {}
     interrupted = False
     try:
         for f in frequencies_hz:
             runs.append(walk_at(f, duration_s))
             report_progress("gait", len(runs), len(frequencies_hz), "walks")
+        for name, goal in TRANSITIONS.items():
+            transitions[name] = transition(goal)
+            report_progress("gait", len(transitions), len(TRANSITIONS), "transitions")
     except KeyboardInterrupt:
         interrupted = True
     with signals_deferred():
-        return _write(out_dir, runs, duration_s, interrupted)
+        return _write(out_dir, runs, transitions, duration_s, interrupted)
 
 
-def _write(out_dir: Path, runs: list[GaitRun], duration_s: float, interrupted: bool) -> dict:
+def _write(out_dir: Path, runs: list[GaitRun], transitions: dict[str, dict], duration_s: float,
+           interrupted: bool) -> dict:
     speeds = np.array([r.mean_speed_mps for r in runs])
     variances = np.array([r.accel_variance_m2ps4 for r in runs])
     peak_errors = [abs(r.dominant_frequency_hz - r.step_frequency_hz) for r in runs]
@@ -111,7 +164,8 @@ def _write(out_dir: Path, runs: list[GaitRun], duration_s: float, interrupted: b
         "frequencies_done": len(runs),
         "protocol": {
             "duration_s": duration_s, "settle_s": 2.0,
-            "signal": "IMU-site linear acceleration, world frame, gravity excluded; "
+            "signal": "IMU-site linear acceleration, world frame (MuJoCo framelinacc: +9.81 "
+                      "on z at rest); "
                       "4th-order Butterworth 40 Hz zero-phase low-pass, 100 Hz",
             "variance": "sum over x, y, z of the per-axis variance, (m/s^2)^2",
             "dominant_frequency": "repetition frequency of the vertical acceleration: "
@@ -120,6 +174,12 @@ def _write(out_dir: Path, runs: list[GaitRun], duration_s: float, interrupted: b
                                   "over axes, above 0.5 Hz",
             "power_share_below_10hz": "share of that PSD's power (trapezoidal integral) "
                                       "below 10 Hz",
+            "vertical_peak_to_peak": "mean over consecutive step periods of max - min of "
+                                     "the vertical acceleration (Full & Tu 1990's measure)",
+            "transitions": f"{TRANSITION_BEFORE_S:g} s natural walking at 2 cm/s, then "
+                           f"{TRANSITION_AFTER_S:g} s of the goal via the motor control; 1 s "
+                           "window variances every 0.1 s from 0.5 s before to 1.5 s after the "
+                           "change, steady = windows 2-4 s after it",
         },
         "per_frequency": [{
             "step_frequency_hz": r.step_frequency_hz,
@@ -133,7 +193,9 @@ def _write(out_dir: Path, runs: list[GaitRun], duration_s: float, interrupted: b
                                            "y": r.axis_psd_peak_frequency_hz[1],
                                            "z": r.axis_psd_peak_frequency_hz[2]},
             "straightness": r.straightness,
+            "vertical_peak_to_peak_mps2": r.vertical_peak_to_peak_mps2,
         } for r in runs],
+        "transitions": transitions,
         "spearman_var_speed": float(stats.spearmanr(variances, speeds).statistic)
         if enough else None,
         "max_peak_error_hz": float(max(peak_errors)) if runs else None,

@@ -228,7 +228,7 @@
     <gyro name="imu_gyro" site="imu"/>
     <framequat name="imu_quat" objtype="site" objname="imu"/>
     <!-- Ground truth for studies only (never seen by the backpack): the IMU site's linear
-         acceleration in the world frame, gravity excluded. -->
+         acceleration in the world frame (MuJoCo includes gravity's reaction: +9.81 m/s^2 up at rest). -->
     <framelinacc name="imu_true_linacc" objtype="site" objname="imu"/>
     <rangefinder name="antenna_left" site="antenna_left" cutoff="0.1"/>
     <rangefinder name="antenna_right" site="antenna_right" cutoff="0.1"/>
