@@ -507,6 +507,12 @@ def _plot_regimes(out_dir: Path, summary: dict, windows: list[tuple[str, float, 
     fig, axes = plt.subplots(1, len(panels) + 1, figsize=(5.2 * (len(panels) + 1), 4.4))
     for ax, (label, rows, fits) in zip(axes, panels, strict=False):
         regimes.plot_speed_variance(ax, rows, fits, f"{title}, {label}: 1 s windows")
+    if len(panels) > 1:  # the same axes before and after, so the clouds compare by eye
+        for get, put in ((lambda a: a.get_xlim(), lambda a, v: a.set_xlim(v)),
+                         (lambda a: a.get_ylim(), lambda a, v: a.set_ylim(v))):
+            limits = np.array([get(a) for a in axes[:-1]])
+            for a in axes[:-1]:
+                put(a, (limits[:, 0].min(), limits[:, 1].max()))
     ax = axes[-1]
     runs = [("", summary["regimes"])]
     if before is not None:
