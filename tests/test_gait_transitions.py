@@ -78,3 +78,12 @@ def test_stimulated_onsets_shake_no_more_than_the_gaits_they_join(name: str) -> 
     t = transition(TRANSITIONS[name])
     assert t["steady_window_var"] > t["natural_window_var"]  # the response shakes more
     assert t["max_window_var_around_change"] < 1.5 * t["steady_window_var"]
+
+
+def test_the_body_bounce_test_fits_one_damped_mode() -> None:
+    from cyborgsim.studies.gait import body_mode
+
+    mode = body_mode()
+    assert mode["fit_r2"] > 0.95  # one damped oscillation explains the bounce
+    assert 3.0 < mode["frequency_hz"] < 50.0
+    assert 0.0 < mode["damping_ratio"] < 1.0

@@ -17,7 +17,9 @@ spectrum's power below 10 Hz (SPEC section 2: most of it, for a real insect).
 ~11.5 m/s^2 at 37 cm/s and 24.5 steps/s on a rigid floor). ``transitions``: from natural
 walking into a stimulated run, a stimulated turn and a stop, the largest 1 s window variance
 around the change against walking before and the new gait's steady state (an onset that
-shakes the body more than either is a transient).
+shakes the body more than either is a transient). ``body_mode``: the frequency and damping
+ratio of the standing body's vertical bounce on its legs (a kick test), the mode that each
+tripod hand-over excites.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from scipy import stats
+from scipy import optimize, stats
 
 from cyborgsim.arenas import InsectArena
 from cyborgsim.cpg import CpgInput
@@ -133,6 +135,49 @@ def transition(goal: MotorGoal) -> dict:
             "peak_abs_accel_natural_mps2": float(norm[100:change].max())}
 
 
+KICK_MPS = 0.02  # upward velocity given to the standing body for the bounce test
+
+
+def body_mode() -> dict:
+    """The standing body's vertical bounce on its six legs: kick it upwards by KICK_MPS and fit
+    a damped oscillation a(t) = A exp(-zeta w t) cos(w sqrt(1 - zeta^2) t + phi) + c to its
+    vertical acceleration over 0.3 s (1 kHz). The mode a tripod hand-over excites."""
+    world = PhysicsWorld(InsectArena(size_m=(1.0, 1.0)), [InsectPlacement()])
+    stand = CpgInput(0.0)
+    for _ in range(300):  # settle
+        world.step([stand])
+    world.data.qvel[world.handles[0].qvel_adr + 2] += KICK_MPS
+    blocks = []
+    for _ in range(30):
+        world.step([stand])
+        blocks.append(world.linacc_block[0][:, 2].copy())
+    a = np.concatenate(blocks)
+    a -= a[-50:].mean()  # gravity's +9.81 and any settling offset
+    t = np.arange(len(a)) * world.physics_timestep_s
+
+    def damped(t: np.ndarray, amp: float, zeta: float, f: float, phi: float) -> np.ndarray:
+        w = 2 * np.pi * f
+        return amp * np.exp(-zeta * w * t) * np.cos(w * np.sqrt(max(1 - zeta ** 2, 1e-9)) * t
+                                                    + phi)
+    best = None
+    for f0 in (5.0, 10.0, 20.0, 40.0):
+        for zeta0 in (0.2, 0.5, 0.8):
+            try:
+                p, _ = optimize.curve_fit(damped, t, a, p0=(a[0], zeta0, f0, 0.0),
+                                          bounds=([-np.inf, 0.0, 0.5, -np.pi],
+                                                  [np.inf, 0.999, 200.0, np.pi]))
+            except RuntimeError:
+                continue
+            residual = float(np.sum((damped(t, *p) - a) ** 2))
+            if best is None or residual < best[0]:
+                best = (residual, p)
+    if best is None:
+        return {"frequency_hz": None, "damping_ratio": None}
+    residual, p = best
+    return {"frequency_hz": float(p[2]), "damping_ratio": float(p[1]),
+            "fit_r2": 1.0 - residual / float(np.sum(a ** 2)), "kick_mps": KICK_MPS}
+
+
 def run_gait_study(out_dir: Path, frequencies_hz: tuple[float, ...] = DEFAULT_FREQUENCIES_HZ,
                    duration_s: float = 20.0) -> dict:
     """Walk at each frequency; write summary.json and gait.png. Ctrl-C or SIGTERM stops it:
@@ -147,14 +192,16 @@ def run_gait_study(out_dir: Path, frequencies_hz: tuple[float, ...] = DEFAULT_FR
         for name, goal in TRANSITIONS.items():
             transitions[name] = transition(goal)
             report_progress("gait", len(transitions), len(TRANSITIONS), "transitions")
+        mode = body_mode()
     except KeyboardInterrupt:
         interrupted = True
+        mode = None
     with signals_deferred():
-        return _write(out_dir, runs, transitions, duration_s, interrupted)
+        return _write(out_dir, runs, transitions, mode, duration_s, interrupted)
 
 
-def _write(out_dir: Path, runs: list[GaitRun], transitions: dict[str, dict], duration_s: float,
-           interrupted: bool) -> dict:
+def _write(out_dir: Path, runs: list[GaitRun], transitions: dict[str, dict],
+           mode: dict | None, duration_s: float, interrupted: bool) -> dict:
     speeds = np.array([r.mean_speed_mps for r in runs])
     variances = np.array([r.accel_variance_m2ps4 for r in runs])
     peak_errors = [abs(r.dominant_frequency_hz - r.step_frequency_hz) for r in runs]
@@ -196,6 +243,7 @@ def _write(out_dir: Path, runs: list[GaitRun], transitions: dict[str, dict], dur
             "vertical_peak_to_peak_mps2": r.vertical_peak_to_peak_mps2,
         } for r in runs],
         "transitions": transitions,
+        "body_mode": mode,
         "spearman_var_speed": float(stats.spearmanr(variances, speeds).statistic)
         if enough else None,
         "max_peak_error_hz": float(max(peak_errors)) if runs else None,
