@@ -47,14 +47,15 @@ What is approximated, precisely:
   the insect with that probability for the rest of the run (no motion, no turning): the
   physics never released one within a trial.
 
-Known differences (``study fidelity``: 3 m arena, 10 min, 3 insects x 2 seeds): with the
-body sliding, the strategies that send the insect to walls often (Levy, uniform, Brownian)
-cover 15-47 % more than in the physics, where 5 of 13 stimulated wall contacts ended in a
-pin; with the measured pin probability their coverage, speed and arrival times agree within
-15 %. The natural walk agrees within 13 % in speed, stops, turn rate and coverage. What the
-kinematic body lacks is the physics body's sway (~5-6 deg/s of yaw at 100 Hz while walking
-or running, and ~0.5 cm/s of motion while turning on the spot), and a pinned insect's
-jitter: turn rates of pinned runs are 16-27 % lower here.
+Known differences (``study fidelity``: 3 m arena, 10 min, 3 insects x 2 seeds; hexapod model
+0.3.0, whose stance feet follow the arcs of its turns): with the body sliding, the four
+strategies cover 22-30 % more than in the physics, where 8 of 16 stimulated wall contacts ended
+in a pin; with the measured pin probability (0.5) their coverage agrees within 9-16 % and
+their arrival times within 17 %, but their moving speed is 11-15 % and their turn rate 12-38 %
+lower here. The natural walk agrees within 12 % in speed, stops and coverage; its turn rate is
+30 % lower here and its share of time along walls doubles. What the kinematic body lacks is
+the physics body's sway (yaw oscillation at the step frequency while walking or running) and a
+pinned insect's jitter.
 """
 
 from __future__ import annotations
