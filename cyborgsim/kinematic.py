@@ -50,11 +50,11 @@ What is approximated, precisely:
 Known differences (``study fidelity``: 3 m arena, 10 min, 3 insects x 2 seeds; hexapod model
 0.3.0, whose stance feet follow the arcs of its turns): with the body sliding, the four
 strategies cover 22-30 % more than in the physics, where 8 of 16 stimulated wall contacts ended
-in a pin; with the measured pin probability (0.5) their coverage agrees within 9-16 % and
-their arrival times within 17 %, but their moving speed is 11-15 % and their turn rate 12-38 %
+in a pin; with the measured pin probability (0.5) their coverage agrees within 9-16 % and their
+arrival times within 17 %, but their moving speed is 11-15 % higher and their turn rate 12-38 %
 lower here. The natural walk agrees within 12 % in speed, stops and coverage; its turn rate is
-30 % lower here and its share of time along walls doubles. What the kinematic body lacks is
-the physics body's sway (yaw oscillation at the step frequency while walking or running) and a
+30 % lower here and its share of time along walls 2.2x. What the kinematic body lacks is the
+physics body's sway (yaw oscillation at the step frequency while walking or running) and a
 pinned insect's jitter.
 """
 
