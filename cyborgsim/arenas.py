@@ -19,6 +19,11 @@ WORLD_CONAFFINITY = 2
 DEFAULT_WALL_HEIGHT_M = 0.05
 DEFAULT_WALL_THICKNESS_M = 0.02
 DEFAULT_FLOOR_FRICTION = 1.0
+# Arena walls are slippery: insect arenas are coated (petroleum jelly in Delcomyn 1971's
+# cockroach arena, or PTFE/Fluon) so that the insects walk along the walls instead of climbing
+# them. The source does not describe its arena walls; the value (sliding friction coefficient)
+# is open. The walls' contact priority makes their friction, not the foot's, the contact's.
+DEFAULT_WALL_FRICTION = 0.1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,6 +71,7 @@ class InsectArena(composer.Arena):
     def _build(self, size_m: tuple[float, float] = (1.0, 1.0),
                wall_height_m: float = DEFAULT_WALL_HEIGHT_M,
                floor_friction: float = DEFAULT_FLOOR_FRICTION,
+               wall_friction: float = DEFAULT_WALL_FRICTION,
                boxes: tuple[Box, ...] = (), ramp: Ramp | None = None,
                name: str = "arena") -> None:
         super()._build(name=name)
@@ -108,6 +114,7 @@ class InsectArena(composer.Arena):
             ):
                 self.walls.append(root.worldbody.add(
                     "geom", name=wall_name, type="box", pos=pos, size=size,
+                    friction=(wall_friction, 0.005, 0.0001), priority=1,
                     rgba=(0.6, 0.6, 0.65, 1)))
         self.boxes = [self.add_box(f"box_{i}", b) for i, b in enumerate(boxes)]
         self.ramp = self._add_ramp(ramp) if ramp is not None else None

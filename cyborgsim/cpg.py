@@ -106,12 +106,27 @@ class CpgParams:
     swing_height_m: float = 0.005  # foot lift at mid-swing, lift_scale 1
     lift_exponent: float = 2.0  # swing lift profile sin(pi s)^k
     stance_push_m: float = 0.001  # extra leg extension at mid-stance: body rise per step
-    duty_factor: float = 0.55  # share of the cycle in stance; > 0.5 gives tripod overlap
+    # Swing (protraction) time, s: constant, the classic description of insect walking
+    # (Wilson 1966), so that the duty factor falls as the step frequency rises; in the
+    # cockroach, retraction shortens far more than protraction as speed rises (Delcomyn 1971,
+    # Periplaneta), and in B. discoidalis the duty factor falls towards 0.5 and the double
+    # support (both tripods down) shortens with speed (Ting, Blickhan & Full 1994). The value is
+    # open: 0.1 s keeps this model's earlier fixed duty factor, 0.55, at 9 steps/s, the top of
+    # the natural stepping range (SPEC section 2), and gives 0.85 at the natural 3 steps/s.
+    swing_duration_s: float = 0.1
+    # Above that frequency the swing shortens too (both phases shorten, Delcomyn 1971): the
+    # duty factor stays at this floor, so the tripods always overlap.
+    min_duty_factor: float = 0.55
     input_time_constant_s: float = 0.05  # lag of frequency/amplitude changes
     # Starting and stopping take this many strides: the stepping's activity (stride length,
     # lift and push together) ramps linearly between 0 (standing) and 1 at the current step
     # frequency. Open in the sources; "a step or two" (issue 13), one stride = two steps.
     start_stop_strides: float = 1.0
+
+    def duty_factor(self, step_frequency_hz: float) -> float:
+        """Share of a stride a foot is down at a step frequency (tripod touchdowns/s)."""
+        stride_hz = 0.5 * step_frequency_hz
+        return min(1.0, max(self.min_duty_factor, 1.0 - self.swing_duration_s * stride_hz))
 
 
 class TripodCpg:
@@ -179,6 +194,17 @@ class TripodCpg:
         self._state = [0.0, 1.0, 1.0, 1.0]  # smoothed f, amp L, amp R, lift
         self._command = list(self._state)
         self.activity = 0.0  # 0 standing .. 1 stepping fully (start/stop ramps)
+        self._stance_end = TWO_PI  # phase of liftoff at the smoothed frequency (standing: 2 pi)
+        # Per leg: the phase at which it lifted off while it swings, None while it stands. A
+        # leg lifts off when its phase reaches the stance end and touches down when its phase
+        # wraps, so a duty factor that changes with the frequency never flips a leg between
+        # stance and swing.
+        self._lifted: list[float | None] = [None] * len(LEGS)
+        # Per leg: the activity its current step was planned with (set at touchdown and at
+        # liftoff), which scales that stance's push and caps that swing's lift, so that a
+        # start or stop ramp changes the next step, never one under way (a stance push that
+        # faded mid-stance jolted the body at the next hand-over).
+        self._step_activity = [0.0] * len(LEGS)
         # Each foot relative to its hip (m): where it stands (stance) or where its stance
         # ended (swing).
         self._foot = [[fx, fy] for _, fx, fy, *_ in self._leg_table]
@@ -217,6 +243,7 @@ class TripodCpg:
         if stopping and self.activity == 0.0:
             self._state[0] = 0.0
         dphase = math.pi * mean_freq * duration_s
+        self._stance_end = TWO_PI * p.duty_factor(self._state[0])
         self._sweep_feet(self.phase_rad, dphase, 0.5 * (activity + self.activity))
         self.phase_rad = (self.phase_rad + dphase) % TWO_PI
         self._fill_targets()
@@ -224,9 +251,7 @@ class TripodCpg:
 
     def in_swing(self) -> tuple[bool, ...]:
         """Which legs (LEGS order) are in their swing phase now."""
-        stance_end = TWO_PI * self.params.duty_factor
-        return tuple((self.phase_rad + offset) % TWO_PI >= stance_end
-                     for offset in self._leg_offset)
+        return tuple(lifted is not None for lifted in self._lifted)
 
     def joint_targets(self) -> np.ndarray:
         """Targets at the current phase and smoothed input, without advancing."""
@@ -235,18 +260,24 @@ class TripodCpg:
 
     def _sweep_feet(self, phase: float, dphase: float, activity: float) -> None:
         """Move the planted feet over a phase advance of dphase at the given activity; a leg
-        that touches down in it is set down at its touchdown point first."""
-        p = self.params
-        stance_end = TWO_PI * p.duty_factor
-        per_phase = p.stance_sweep_m * activity / stance_end  # sweep per radian of stance
+        that touches down in it is set down at its touchdown point first, and a leg that
+        reaches the stance end lifts off (a swing too short to fit before the phase wraps, as
+        when the duty factor nears 1 at a vanishing frequency, is skipped)."""
+        stance_end = self._stance_end
+        per_phase = self.params.stance_sweep_m * activity / stance_end  # per radian of stance
         forward, rotation = 0.5 * (self._state[1] + self._state[2]), (
             self._state[2] - self._state[1]) / (2.0 * self.half_track_m)
         for i, (offset, _, _, _, hx, hy, _, _) in enumerate(self._leg_table):
             psi = (phase + offset) % TWO_PI
-            if psi < stance_end:
-                moved = min(dphase, stance_end - psi)
+            if self._lifted[i] is None:
+                moved = max(0.0, min(dphase, stance_end - psi))
+                if stance_end <= psi + dphase < TWO_PI:
+                    self._lifted[i] = max(psi, stance_end)
+                    self._step_activity[i] = activity
             elif psi + dphase >= TWO_PI:  # touches down in this interval
                 self._foot[i] = list(self._touchdown(i, activity, forward, rotation))
+                self._lifted[i] = None
+                self._step_activity[i] = activity
                 moved = min(psi + dphase - TWO_PI, stance_end)
             else:
                 continue
@@ -267,28 +298,30 @@ class TripodCpg:
     def _fill_targets(self) -> None:
         """Joint targets of all legs at the current phase into ``self._out``."""
         p = self.params
-        stance_end = TWO_PI * p.duty_factor
-        swing_len = TWO_PI - stance_end
+        stance_end = self._stance_end
         activity = self.activity
         lift = self._state[3]
-        push = p.stance_push_m * activity
-        swing_height = p.swing_height_m * activity * lift
+        push = p.stance_push_m
+        swing_height = p.swing_height_m * lift
         forward, rotation = 0.5 * (self._state[1] + self._state[2]), (
             self._state[2] - self._state[1]) / (2.0 * self.half_track_m)
         # Foot velocity per unit swing progress at touchdown and liftoff equals the stance
         # velocity (so the foot meets the ground moving with it): stance sweep per radian of
         # stance, times the swing's length in radians.
-        per_s = p.stance_sweep_m * activity / stance_end * swing_len
+        per_phase = p.stance_sweep_m * activity / stance_end
         phase = self.phase_rad
         targets = []
         for i, (offset, _, _, nz, hx, hy, base_yaw, ik) in enumerate(self._leg_table):
             psi = (phase + offset) % TWO_PI
             fx, fy = self._foot[i]
-            if psi < stance_end:
-                sin_p = math.sin(math.pi * psi / stance_end)
-                height = nz - push * sin_p * sin_p
+            lifted = self._lifted[i]
+            if lifted is None:
+                sin_p = math.sin(math.pi * min(psi / stance_end, 1.0))
+                height = nz - push * self._step_activity[i] * sin_p * sin_p
             else:
-                s = (psi - stance_end) / swing_len
+                swing_len = TWO_PI - lifted
+                per_s = per_phase * swing_len
+                s = min(max((psi - lifted) / swing_len, 0.0), 1.0)
                 s2, s3 = s * s, s * s * s
                 h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, \
                     s3 - s2
@@ -301,7 +334,9 @@ class TripodCpg:
                 vy1 = -per_s * rotation * (tx + hx)
                 fx, fy = (h00 * fx + h10 * vx0 + h01 * tx + h11 * vx1,
                           h00 * fy + h10 * vy0 + h01 * ty + h11 * vy1)
-                height = nz + swing_height * math.sin(math.pi * s) ** p.lift_exponent
+                # (a stop lowers a swing under way: the phase stops with every foot down)
+                height = nz + swing_height * min(self._step_activity[i], activity) * math.sin(
+                    math.pi * s) ** p.lift_exponent
             coxa = (math.atan2(fy, fx) - base_yaw + math.pi) % TWO_PI - math.pi
             # Planar two-link inverse kinematics of femur and tibia, knee up (the insect's
             # posture); out-of-reach targets are clamped radially (LegGeometry.ik_constants).

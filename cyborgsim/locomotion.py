@@ -23,10 +23,10 @@ from cyborgsim.cpg import MAX_STEP_FREQUENCY_HZ, CpgInput
 
 GAIT_TABLE_FREQUENCY_HZ = np.array([1.5, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12], dtype=float)
 # forward speed per (step frequency x amplitude), m/s per Hz
-K_SPEED_MPS_PER_HZ = 0.01 * np.array([1.157, 1.157, 1.173, 1.193, 1.212, 1.228, 1.244, 1.26,
+K_SPEED_MPS_PER_HZ = 0.01 * np.array([0.73, 0.751, 0.795, 0.847, 0.908, 0.979, 1.064, 1.156,
                                       1.272, 1.279, 1.283, 1.286])
 # yaw rate per (step frequency x amplitude difference), rad/s per Hz
-K_YAW_RADPS_PER_HZ = np.radians([16.64, 16.76, 16.98, 17.22, 17.46, 17.66, 17.84, 18.01,
+K_YAW_RADPS_PER_HZ = np.radians([10.4, 10.76, 11.43, 12.17, 13.05, 14.07, 15.23, 16.57,
                                  18.13, 18.2, 18.3, 18.36])
 _SPEED_AT_UNIT_AMPLITUDE = K_SPEED_MPS_PER_HZ * GAIT_TABLE_FREQUENCY_HZ
 _YAW_AT_UNIT_DIFFERENCE = K_YAW_RADPS_PER_HZ * GAIT_TABLE_FREQUENCY_HZ

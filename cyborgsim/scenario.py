@@ -13,7 +13,14 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from cyborgsim.arenas import Box, InsectArena, Ramp, thermal_box_of
+from cyborgsim.arenas import (
+    DEFAULT_FLOOR_FRICTION,
+    DEFAULT_WALL_FRICTION,
+    Box,
+    InsectArena,
+    Ramp,
+    thermal_box_of,
+)
 from cyborgsim.constants import SCENARIO_DIR
 from cyborgsim.cpg import (
     MAX_LIFT_SCALE,
@@ -53,7 +60,8 @@ SCHEMA = Section({
     "arena": Section({
         "size_m": Field("floats", [1.0, 1.0], 0.05, 100.0, length=2),
         "wall_height_m": Field(float, 0.05, 0.0, 2.0),
-        "floor_friction": Field(float, 1.0, 0.0, 5.0, exclusive_minimum=True),
+        "floor_friction": Field(float, DEFAULT_FLOOR_FRICTION, 0.0, 5.0, exclusive_minimum=True),
+        "wall_friction": Field(float, DEFAULT_WALL_FRICTION, 0.0, 5.0),
         "boxes": Section({
             "x_m": Field(float, required=True, minimum=-50.0, maximum=50.0),
             "y_m": Field(float, required=True, minimum=-50.0, maximum=50.0),
@@ -160,7 +168,7 @@ class Scenario:
         ramp = a["ramp"]
         return InsectArena(
             size_m=tuple(a["size_m"]), wall_height_m=a["wall_height_m"],
-            floor_friction=a["floor_friction"],
+            floor_friction=a["floor_friction"], wall_friction=a["wall_friction"],
             boxes=tuple(Box(**b) for b in a["boxes"]),
             ramp=Ramp(**ramp) if ramp["length_m"] > 0 else None)
 

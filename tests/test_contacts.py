@@ -61,3 +61,20 @@ def test_footprint_is_measured_on_the_model() -> None:
     box = f.box_at(0.1, 0.0, 90.0)
     corners = box.corners_xy()
     assert abs(np.ptp(corners[:, 1]) - (f.x_max_m - f.x_min_m)) < 1e-12  # turned by 90 deg
+
+
+def _highest_thorax_walking_into_a_corner_m(wall_friction: float) -> float:
+    world = PhysicsWorld(InsectArena(size_m=(0.3, 0.3), wall_friction=wall_friction),
+                         [InsectPlacement(x_m=0.08, y_m=0.08, yaw_deg=45.0)])
+    highest = 0.0
+    for _ in range(1000):  # 10 s at 4 steps/s, straight into the corner at (0.15, 0.15)
+        world.step([CpgInput(4.0)])
+        highest = max(highest, float(world.position_m(0)[2]))
+    return highest
+
+
+def test_arena_walls_are_too_slippery_to_climb() -> None:
+    # Pushed into a corner the insect pitches up against the walls; with the coated arena's
+    # slippery walls it slides back (thorax ~13 mm up when walking), with grippy ones it climbs.
+    assert _highest_thorax_walking_into_a_corner_m(0.1) < 0.018
+    assert _highest_thorax_walking_into_a_corner_m(1.0) > 0.02

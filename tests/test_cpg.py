@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -41,7 +42,42 @@ def test_tripods_step_in_anti_phase(geometry) -> None:
     assert np.all(swing[:, a] == swing[:, [a[0]]])  # a tripod swings together
     assert np.all(swing[:, b] == swing[:, [b[0]]])
     assert not np.any(swing[:, a[0]] & swing[:, b[0]])  # never both tripods in the air
-    assert np.mean(swing[:, a[0]] != swing[:, b[0]]) > 0.8  # alternating
+    # Alternating: each tripod is in the air for the swing share of the stride, and both are
+    # down (double support) for the rest of it.
+    duty = cpg.params.duty_factor(6.0)
+    assert np.mean(swing[:, a[0]]) == pytest.approx(1.0 - duty, abs=0.03)
+    assert np.mean(swing[:, a[0]] != swing[:, b[0]]) == pytest.approx(2 * (1 - duty), abs=0.05)
+
+
+def test_duty_factor_falls_with_step_frequency_at_a_constant_swing_time(geometry) -> None:
+    params = TripodCpg(geometry).params
+    duty = [params.duty_factor(f) for f in (3.0, 5.0, 7.0, 9.0, 12.0)]
+    assert all(d1 > d2 for d1, d2 in itertools.pairwise(duty[:4]))
+    assert duty[3] == duty[4] == params.min_duty_factor  # the tripods keep overlapping
+    swing_s = [(1 - d) / (0.5 * f) for d, f in zip(duty[:4], (3.0, 5.0, 7.0, 9.0), strict=True)]
+    assert swing_s == pytest.approx([params.swing_duration_s] * 4)
+
+
+def test_a_swinging_leg_finishes_its_swing_when_the_frequency_drops(geometry) -> None:
+    # Slowing down raises the duty factor: a leg in the air must not drop back into stance,
+    # so no swing is cut shorter than the swing time.
+    cpg = TripodCpg(geometry)
+    cpg.set_input(CpgInput(9.0))
+    for _ in range(100):
+        cpg.advance(0.01)
+    while not cpg.in_swing()[0]:
+        cpg.advance(0.01)
+    cpg.set_input(CpgInput(3.0))
+    swings, in_air = [], 0
+    for _ in range(300):
+        cpg.advance(0.01)
+        if cpg.in_swing()[0]:
+            in_air += 1
+        elif in_air:
+            swings.append(in_air * 0.01)
+            in_air = 0
+    assert len(swings) >= 3
+    assert min(swings) >= cpg.params.swing_duration_s - 0.015
 
 
 def _largest_target_step(geometry, dt_s: float) -> float:

@@ -30,7 +30,10 @@ def test_variance_estimators_beat_double_integration_on_a_steered_walk(calibrati
     rows = imu._trial_rows(tracks, truth, 2)
     distance = rows["plain"]["distance_travelled_m"]
     assert distance > 2.0
-    # Double integration drifts as t^2: after four minutes it is far worse than either.
-    assert rows["double_integration"]["final_error_m"] > 10 * rows["plain"]["final_error_m"]
-    assert rows["improved"]["final_error_m"] < rows["plain"]["final_error_m"]
+    # Double integration drifts as t^2: after four minutes it is far worse than the improved
+    # estimator, and worse than the plain one, which (linear in Var, calibrated on natural
+    # walking) over-reads the stimulated runs, whose vibration grows much faster than speed.
+    final = {name: rows[name]["final_error_m"] for name in rows}
+    assert final["double_integration"] > 10 * final["improved"], final
+    assert final["double_integration"] > final["plain"] > final["improved"], final
     assert np.all(np.isfinite(tracks["improved"]))
