@@ -48,7 +48,10 @@ What is approximated, precisely:
   physics never released one within a trial.
 
 Known differences (``study fidelity``: 3 m arena, 10 min, 3 insects x 2 seeds; hexapod model
-0.3.0, whose stance feet follow the arcs of its turns): with the body sliding, the four
+0.3.0, whose stance feet follow the arcs of its turns, measured at commit 7abedf7, before the
+duty factor fell with speed and before the arena walls became slippery; both changes are
+likely to move the physics' pin probability and turn rates, and the study has not been rerun
+on them): with the body sliding, the four
 strategies cover 22-30 % more than in the physics, where 8 of 16 stimulated wall contacts ended
 in a pin; with the measured pin probability (0.5) their coverage agrees within 9-16 % and their
 arrival times within 17 %, but their moving speed is 11-15 % higher and their turn rate 12-38 %
