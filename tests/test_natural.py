@@ -481,6 +481,8 @@ def _ctrl_c_enabled() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+HANG_GUARD_S = 900.0  # s, wall clock
+
 STUDY = ["-m", "cyborgsim", "study", "natural", "--insects", "4", "--minutes", "0.1",
          "--workers", "2", "--out"]
 
@@ -491,18 +493,21 @@ def test_ctrl_c_keeps_the_finished_walks_and_the_same_command_resumes(tmp_path: 
     run = subprocess.Popen([sys.executable, *STUDY, str(out)], cwd=ROOT,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                            preexec_fn=_ctrl_c_enabled)
-    deadline = time.monotonic() + 240.0
+    # The time limits are hang guards only, wide enough for a 2-core machine shared with
+    # other heavy jobs.
+    deadline = time.monotonic() + HANG_GUARD_S
     while not list(trials.glob("insect-*.json")) and time.monotonic() < deadline:
         time.sleep(0.05)
     run.send_signal(signal.SIGINT)
-    _, stderr = run.communicate(timeout=120)
+    _, stderr = run.communicate(timeout=HANG_GUARD_S)
     assert run.returncode == 130, stderr
     kept = {p.name: p.stat().st_mtime_ns for p in trials.glob("insect-*.json")}
+    assert kept, "no walk finished before the interrupt"
     partial = json.loads((trials.parent / "summary.json").read_text())
     assert partial["interrupted"] and partial["insects_completed"] == len(kept) < 4
     assert not out.exists() and f"--out {out}" in stderr
     again = subprocess.run([sys.executable, *STUDY, str(out)], cwd=ROOT, capture_output=True,
-                           text=True, timeout=300)
+                           text=True, timeout=HANG_GUARD_S)
     assert again.returncode == 0, again.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert not summary["interrupted"] and summary["insects_completed"] == 4
