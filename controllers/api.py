@@ -31,7 +31,7 @@ DEFAULT_PULSE_FREQUENCY_HZ = 50.0
 DEFAULT_DURATION_S = 0.5
 
 # What the backpack's four-channel stimulator can deliver (the world checks commands against
-# these, ``cyborgsim.stimulation.HARDWARE``; on-board programs clamp to them).
+# these, ``cyborgsim.body.stimulation.HARDWARE``; on-board programs clamp to them).
 STIMULATOR_AMPLITUDE_V = (0.0, 5.0)
 STIMULATOR_PULSE_FREQUENCY_HZ = (1.0, 200.0)
 STIMULATOR_DURATION_S = (0.01, 5.0)
@@ -42,7 +42,7 @@ class StimulationCommand:
     """One pulse train on the cerci.
 
     The world checks the values against the backpack hardware (see
-    ``cyborgsim.stimulation.HARDWARE``); a command out of range is rejected and logged, never
+    ``cyborgsim.body.stimulation.HARDWARE``); a command out of range is rejected and logged, never
     fatal to a running simulation.
     """
 

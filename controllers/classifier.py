@@ -31,7 +31,8 @@ blob centre only, in a handful of passes over the 1024 pixels (cheap on a 48 MHz
 
 Model: a small fully connected network (``layer{i}_weight``/``layer{i}_bias``, ReLU hidden
 layers, logistic output; zero hidden layers = logistic regression) over the standardised
-features, trained with scikit-learn (``cyborgsim.training``) and shipped as plain arrays in
+features, trained with scikit-learn (``cyborgsim.training.human_classifier``) and shipped as
+plain arrays in
 ``controllers/data/human_classifier.npz``. Inference is plain numpy (and OpenCV's connected
 components): no scikit-learn, no simulator, no ground truth.
 

@@ -64,7 +64,7 @@ K_SEED = 3.5  # m/s per (m/s^2)^2; the source's seed gain (SPEC section 2)
 SAMPLE_RATE_HZ = 100.0
 DEFAULT_WINDOW_S = 1.0
 SATURATION_FRACTION = 0.999  # a reading at >= 99.9 % of full scale counts as clipped
-# Full scales of the default IMU configuration (cyborgsim.imu.ImuParams: +-4 g, +-500 dps).
+# Full scales of the default IMU configuration (cyborgsim.sensors.imu.ImuParams: +-4 g, +-500 dps).
 DEFAULT_ACCEL_RANGE_MPS2 = 4.0 * GRAVITY_MPS2
 DEFAULT_GYRO_RANGE_RADPS = math.radians(500.0)
 # Trace of the accelerometer noise covariance of the default IMU configuration: 3 axes of

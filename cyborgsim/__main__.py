@@ -1,6 +1,6 @@
 import sys
 
-from cyborgsim import interrupts
+from cyborgsim.runs import interrupts
 
 interrupts.install()  # before the heavy imports: a Ctrl-C during them is not lost
 try:

@@ -13,9 +13,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
 
-from cyborgsim import interrupts
 from cyborgsim.constants import SCENARIO_DIR
-from cyborgsim.outputs import default_out_dir, resumable_output, staged_output, write_json
+from cyborgsim.runs import interrupts
+from cyborgsim.runs.outputs import default_out_dir, resumable_output, staged_output, write_json
 from cyborgsim.schema import ScenarioError, one_line
 
 SEED_MAX = 2**31 - 1  # as a scenario's seed and cohort_seed
@@ -245,13 +245,13 @@ def _study_options(args: argparse.Namespace) -> dict[str, object]:
 
 
 def _run_scenario(args: argparse.Namespace) -> dict:
-    from cyborgsim import scenario as scenario_mod
-    from cyborgsim.runs import run_scenario
+    from cyborgsim.runs.scenario_run import run_scenario
+    from cyborgsim.scenario import loader as scenario_mod
 
     scenario = scenario_mod.load(args.name)
     if args.seed is not None:
         scenario = dataclasses.replace(scenario, data={**scenario.data, "seed": args.seed})
-    from cyborgsim.search import is_search, run_search
+    from cyborgsim.runs.search_run import is_search, run_search
 
     out = args.out or default_out_dir(f"scenario-{scenario.name}")
     _check_out(out)
@@ -311,7 +311,8 @@ def _run_study(args: argparse.Namespace) -> dict:
 
 def _run_runner_study(args: argparse.Namespace, out: Path, o: dict[str, object]) -> dict:
     """A study on the runner: its trial files survive an interruption in ``out``.partial, and
-    the same command with the same ``--out`` resumes there (cyborgsim.outputs.resumable_output)."""
+    the same command with the same ``--out`` resumes there
+    (cyborgsim.runs.outputs.resumable_output)."""
     from cyborgsim.studies.runner import RunnerConfig
 
     if o["workers"] is not None and o["scheduler"] is not None:
@@ -352,7 +353,7 @@ def _run_runner_study(args: argparse.Namespace, out: Path, o: dict[str, object])
 
 
 def _run_train(args: argparse.Namespace) -> dict:
-    from cyborgsim.training import train_classifier
+    from cyborgsim.training.human_classifier import train_classifier
 
     out = args.out or default_out_dir("train-classifier")
     _check_out(out)
@@ -389,13 +390,13 @@ def _run_exploration_study(name: str, staging: Path, o: dict, runner) -> dict:
 
 
 def _run_bench(args: argparse.Namespace) -> dict:
-    from cyborgsim import bench
+    from cyborgsim.bench import loop as bench
 
     out = args.out or default_out_dir("bench")
     _check_out(out)
     steps = 1000 if args.quick else 3000
-    from cyborgsim.imu import bench_estimators
-    from cyborgsim.thermal.bench import bench_thermal
+    from cyborgsim.bench.thermal import bench_thermal
+    from cyborgsim.sensors.imu import bench_estimators
 
     with staged_output(out) as staging:
         summary = {**bench.bench_physics(control_steps=steps),
@@ -411,7 +412,7 @@ def _run_bench(args: argparse.Namespace) -> dict:
         from cyborgsim.studies.classifier import bench_classifier
 
         summary.update(bench_classifier(repeats=5 if args.quick else 20))
-        from cyborgsim.search import bench_search
+        from cyborgsim.runs.search_run import bench_search
 
         summary.update(bench_search(30.0 if args.quick else 120.0))
         write_json(staging / "summary.json", summary)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from cyborgsim.arenas import InsectArena
-from cyborgsim.cpg import CpgInput
-from cyborgsim.world import InsectPlacement, PhysicsWorld
+from cyborgsim.body.cpg import CpgInput
+from cyborgsim.worlds.arenas import InsectArena
+from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld
 
 
 def walk(cmd: CpgInput, duration_s: float, arena_size_m: tuple[float, float] = (4.0, 4.0),

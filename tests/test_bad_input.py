@@ -26,7 +26,7 @@ import pytest
 
 from cyborgsim import cli
 from cyborgsim.constants import REPO_ROOT
-from cyborgsim.outputs import OutputLock
+from cyborgsim.runs.outputs import OutputLock
 from cyborgsim.studies.blob import BEARINGS_DEG
 
 # A short walk (5 control steps); rows edit it.
@@ -336,8 +336,8 @@ def test_second_signal_while_writing_is_deferred_and_the_output_complete(
         tmp_path: Path, monkeypatch, capsys, restore_signals: None) -> None:
     """Deterministic form of the row second-signal-while-writing: SIGINT during the third
     control step, SIGTERM while the trajectory is being written."""
-    from cyborgsim import runs
-    from cyborgsim.simulation import Simulation
+    from cyborgsim.runs import scenario_run as runs
+    from cyborgsim.runs.simulation import Simulation
 
     step, write_csv = Simulation.step, runs.write_csv
 

@@ -11,13 +11,13 @@ import pytest
 
 from controllers.api import Channel, Observation, StimulationCommand, TrackingPose
 from controllers.waypoints import WaypointFollower, steer
-from cyborgsim.arenas import InsectArena
-from cyborgsim.brain import InsectBrain, SteadyWalk
-from cyborgsim.insect import InsectProfile, cohort, draw_cohort, load_profiles, save_profiles
-from cyborgsim.locomotion import MotorControl, MotorGoal
-from cyborgsim.stimulation import StimulationResponder, amplitude_gains, command_error
+from cyborgsim.body.brain import InsectBrain, SteadyWalk
+from cyborgsim.body.locomotion import MotorControl, MotorGoal
+from cyborgsim.body.profiles import InsectProfile, cohort, draw_cohort, load_profiles, save_profiles
+from cyborgsim.body.stimulation import StimulationResponder, amplitude_gains, command_error
 from cyborgsim.studies.response import run_trial
-from cyborgsim.world import InsectPlacement, PhysicsWorld
+from cyborgsim.worlds.arenas import InsectArena
+from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ from controllers.localization import (
     ImprovedVarianceEstimator,
     PlainVarianceEstimator,
 )
-from cyborgsim.imu import ImuParams, MemsImu
+from cyborgsim.sensors.imu import ImuParams, MemsImu
 
 G = 9.81
 DT = 0.01

@@ -26,8 +26,8 @@ from controllers.classifier import (
     OnBoardHumanCheck,
     frame_features,
 )
-from cyborgsim.thermal.dataset import generate_dataset
-from cyborgsim.training import dataset_features, train_classifier
+from cyborgsim.training.human_classifier import dataset_features, train_classifier
+from cyborgsim.training.thermal_frames import generate_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
 # A fixed held-out set for the shipped model: a seed the training (seed 1) and the study

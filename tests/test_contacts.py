@@ -7,9 +7,9 @@ import itertools
 import mujoco
 import numpy as np
 
-from cyborgsim.arenas import InsectArena
-from cyborgsim.cpg import CpgInput
-from cyborgsim.world import InsectPlacement, PhysicsWorld, insect_footprint
+from cyborgsim.body.cpg import CpgInput
+from cyborgsim.worlds.arenas import InsectArena
+from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld, insect_footprint
 
 
 def _can_collide(m: mujoco.MjModel, a: int, b: int) -> bool:

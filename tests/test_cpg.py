@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from cyborgsim.body.cpg import MAX_STEP_FREQUENCY_HZ, CpgInput, TripodCpg
+from cyborgsim.body.entity import Cockroach
 from cyborgsim.constants import LEGS, TRIPOD_A
-from cyborgsim.cpg import MAX_STEP_FREQUENCY_HZ, CpgInput, TripodCpg
-from cyborgsim.entities import Cockroach
 
 
 @pytest.fixture(scope="module")

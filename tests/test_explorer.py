@@ -252,7 +252,7 @@ def test_video_without_opengl_and_ctrl_c_keeps_a_valid_summary(tmp_path: Path, c
     import mujoco
 
     import controllers.classifier as classifier
-    from cyborgsim.simulation import Simulation
+    from cyborgsim.runs.simulation import Simulation
 
     def no_gl(*args, **kwargs):
         raise RuntimeError("no OpenGL context")

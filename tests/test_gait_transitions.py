@@ -8,14 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from cyborgsim.arenas import InsectArena
+from cyborgsim.analysis.signals import to_imu_rate
+from cyborgsim.body.locomotion import MotorControl, MotorGoal
 from cyborgsim.constants import LEGS
-from cyborgsim.locomotion import MotorControl, MotorGoal
-from cyborgsim.signals import to_imu_rate
-from cyborgsim.world import InsectPlacement, PhysicsWorld
+from cyborgsim.worlds.arenas import InsectArena
+from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld
 
 WALK = MotorGoal(0.02, 0.0)  # the natural speed
-TURN_RATE = math.radians(20.0)  # the natural turn rate (cyborgsim.natural)
+TURN_RATE = math.radians(20.0)  # the natural turn rate (cyborgsim.body.natural_walk)
 
 
 def _run(goals: list[tuple[MotorGoal, float]]):

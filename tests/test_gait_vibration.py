@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from cyborgsim.signals import power_share_below, power_spectrum
+from cyborgsim.analysis.signals import power_share_below, power_spectrum
 from cyborgsim.studies.gait import walk_at
 
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from cyborgsim.imu import IdealImu, ImuParams, MemsImu, bench_estimators
+from cyborgsim.sensors.imu import IdealImu, ImuParams, MemsImu, bench_estimators
 
 G = 9.81
 SUB = 10  # physics substeps per 10 ms output period

@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cyborgsim.brain import InsectBrain
-from cyborgsim.experimenter import GuidingHand, HandParams
-from cyborgsim.insect import cohort
-from cyborgsim.locomotion import BodyState
-from cyborgsim.natural import NaturalWalk, State
+from cyborgsim.body.brain import InsectBrain
+from cyborgsim.body.locomotion import BodyState
+from cyborgsim.body.natural_walk import NaturalWalk, State
+from cyborgsim.body.profiles import cohort
 from cyborgsim.studies import imu
+from cyborgsim.worlds.experimenter import GuidingHand, HandParams
 
 CORRIDOR_MARGIN_M = 0.03  # the insect's sway and the walking it does while a turn starts
 

@@ -14,12 +14,12 @@ import pytest
 from controllers.api import Channel, StimulationCommand
 from controllers.exploration import Explorer, ImuPose
 from controllers.localization import ImprovedVarianceEstimator
-from cyborgsim.arenas import Box
-from cyborgsim.insect import cohort
-from cyborgsim.kinematic import KinematicArena, KinematicParams, KinematicWorld
-from cyborgsim.natural import State
+from cyborgsim.analysis.coverage import coverage_pct, first_visits, swept
+from cyborgsim.body.natural_walk import State
+from cyborgsim.body.profiles import cohort
 from cyborgsim.studies import fidelity, strategies
-from cyborgsim.studies.coverage import coverage_pct, first_visits, swept
+from cyborgsim.worlds.arenas import Box
+from cyborgsim.worlds.kinematic import KinematicArena, KinematicParams, KinematicWorld
 
 ROOT = Path(__file__).resolve().parents[1]
 PROFILE = cohort(4)[0]

@@ -17,17 +17,16 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from cyborgsim.arenas import Box, InsectArena
-from cyborgsim.brain import InsectBrain
-from cyborgsim.insect import draw_cohort
-from cyborgsim.locomotion import BodyState, MotorGoal
-from cyborgsim.natural import (
+from cyborgsim.body.brain import InsectBrain
+from cyborgsim.body.locomotion import BodyState, MotorGoal
+from cyborgsim.body.natural_walk import (
     DrawLog,
     NaturalWalk,
     NaturalWalkParams,
     State,
     draw_departure_angle,
 )
+from cyborgsim.body.profiles import draw_cohort
 from cyborgsim.studies.natural import (
     PATH_EVERY,
     Trajectory,
@@ -50,7 +49,8 @@ from cyborgsim.studies.natural import (
     walk_task_params,
 )
 from cyborgsim.studies.runner import RunnerConfig
-from cyborgsim.world import InsectPlacement, PhysicsWorld
+from cyborgsim.worlds.arenas import Box, InsectArena
+from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld
 
 ROOT = Path(__file__).resolve().parents[1]
 PROFILE = draw_cohort(1, seed=0)[0]

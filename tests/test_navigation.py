@@ -24,7 +24,7 @@ from controllers.thermal_nav import (
     middle_zone_half_width_deg,
     zone_channel,
 )
-from cyborgsim.stimulation import command_error
+from cyborgsim.body.stimulation import command_error
 
 DT = 0.01
 
@@ -308,16 +308,16 @@ def test_phase3_switch_at_4_9_percent() -> None:
 def test_oven_imu_scenario_runs_on_physics_with_noisy_sensors() -> None:
     import copy
 
-    from cyborgsim import scenario as scenario_mod
-    from cyborgsim.scenario import Scenario
-    from cyborgsim.simulation import Simulation
+    from cyborgsim.runs.backpacks import build_simulation
+    from cyborgsim.scenario import loader as scenario_mod
+    from cyborgsim.scenario.loader import Scenario
 
     base = scenario_mod.load("oven-imu")
     data = copy.deepcopy(base.data)
     data["duration_s"] = 12.0
     data["insects"][0]["yaw_deg"] = 90.0  # facing the oven
     data["insects"][0]["controller"]["imu_gain"] = 0.06
-    sim = Simulation(Scenario(base.path, data))
+    sim = build_simulation(Scenario(base.path, data))
     rig = sim.rigs[0]
     for _ in range(1200):
         sim.step()
@@ -336,8 +336,8 @@ def test_oven_imu_scenario_runs_on_physics_with_noisy_sensors() -> None:
 ])
 def test_oven_scenarios_refuse_a_controller_without_its_sensors(tmp_path, name, edit,
                                                                 message) -> None:
-    from cyborgsim import scenario as scenario_mod
     from cyborgsim.constants import REPO_ROOT
+    from cyborgsim.scenario import loader as scenario_mod
     from cyborgsim.schema import ScenarioError
 
     text = (REPO_ROOT / "scenarios" / f"{name}.toml").read_text()

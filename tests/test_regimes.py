@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from controllers.api import ImuSample
-from cyborgsim import regimes
-from cyborgsim.insect import cohort
-from cyborgsim.natural import NaturalWalk, State
+from cyborgsim.analysis import regimes
+from cyborgsim.body.natural_walk import NaturalWalk, State
+from cyborgsim.body.profiles import cohort
 
 
 def _samples(lin: np.ndarray) -> list[ImuSample]:

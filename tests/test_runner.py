@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from cyborgsim.outputs import OutputInUseError, OutputLock, resumable_output, staged_output
+from cyborgsim.runs.outputs import OutputInUseError, OutputLock, resumable_output, staged_output
 from cyborgsim.studies.runner import (
     RunnerConfig,
     RunnerError,
@@ -200,7 +200,7 @@ def test_two_runs_given_the_same_out_are_refused(tmp_path: Path) -> None:
 SLOW_RUN = """
 import sys, time
 from pathlib import Path
-from cyborgsim.outputs import staged_output
+from cyborgsim.runs.outputs import staged_output
 with staged_output(Path(sys.argv[1])) as staging:
     print("started", flush=True)
     time.sleep(30)

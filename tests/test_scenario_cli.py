@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from cyborgsim import scenario
 from cyborgsim.constants import REPO_ROOT
+from cyborgsim.scenario import loader as scenario
 from cyborgsim.schema import ScenarioError
 
 WALK = (REPO_ROOT / "scenarios" / "walk.toml").read_text()

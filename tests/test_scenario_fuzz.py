@@ -23,11 +23,12 @@ import numpy as np
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from cyborgsim import cli, scenario
+from cyborgsim import cli
+from cyborgsim.runs.backpacks import build_simulation
+from cyborgsim.scenario import loader as scenario
 from cyborgsim.schema import Field, ScenarioError, Section
-from cyborgsim.simulation import Simulation
-from cyborgsim.thermal.camera import CAMERA_SECTION
-from cyborgsim.thermal.objects import THERMAL_OBJECT_KINDS
+from cyborgsim.sensors.thermal_camera import CAMERA_SECTION
+from cyborgsim.worlds.thermal.objects import THERMAL_OBJECT_KINDS
 
 N_CASES = int(os.environ.get("CYBORGSIM_FUZZ_CASES", "500"))  # 500 in CI: one file each
 
@@ -215,7 +216,7 @@ def test_any_scenario_file_runs_or_is_one_line_exit_2(content: bytes, full_run: 
             _run_cli(path, out, capsys)
             return
         try:
-            sim = Simulation(loaded, settle_s=0.0)
+            sim = build_simulation(loaded, settle_s=0.0)
         except ScenarioError as err:
             event("refused when the world was built")
             _assert_one_line(str(err))

@@ -18,19 +18,19 @@ from scipy.optimize import curve_fit
 from scipy.special import j1
 
 from controllers.blob import thermal_info_pct
+from cyborgsim.bench.thermal import reference_scene
 from cyborgsim.constants import REPO_ROOT
-from cyborgsim.thermal import (
+from cyborgsim.sensors.camera_backends import egl_selected
+from cyborgsim.sensors.camera_rig import add_camera_rig, set_rig_pose
+from cyborgsim.sensors.thermal_camera import (
+    AIRY_SIGMA_PER_LAMBDA_N,
+    MIN_FILTER_SIGMA_PX,
     ThermalCamera,
     ThermalCameraConfig,
-    ThermalScene,
-    add_camera_rig,
-    add_thermal_object,
     expected_temperature_c,
-    set_rig_pose,
 )
-from cyborgsim.thermal.backends import egl_selected
-from cyborgsim.thermal.bench import reference_scene
-from cyborgsim.thermal.camera import AIRY_SIGMA_PER_LAMBDA_N, MIN_FILTER_SIGMA_PX
+from cyborgsim.worlds.thermal.objects import add_thermal_object
+from cyborgsim.worlds.thermal.scene import ThermalScene
 
 # Noise-free. Its lens blur (diffraction at f/0.8, 0.04 px) is below the filter threshold, so
 # its frames are the sharp pixel averages.
@@ -368,8 +368,8 @@ def test_raycast_needs_no_opengl() -> None:
     script = textwrap.dedent("""
         import json, sys
         import numpy as np
-        from cyborgsim.thermal import ThermalCamera, ThermalCameraConfig
-        from cyborgsim.thermal.bench import reference_scene
+        from cyborgsim.sensors.thermal_camera import ThermalCamera, ThermalCameraConfig
+        from cyborgsim.bench.thermal import reference_scene
         ref = reference_scene()
         cam = ThermalCamera(ref.scene, ref.camera, ThermalCameraConfig(noise=False),
                             backend="auto")

@@ -9,17 +9,17 @@ import numpy as np
 import pytest
 from dm_control import mjcf
 
-from cyborgsim.thermal import (
+from cyborgsim.worlds.thermal.materials import validate_emissivity, validate_temperature_c
+from cyborgsim.worlds.thermal.objects import (
+    PATCH_GROUP,
+    SOLID_GROUP,
     THERMAL_OBJECT_KINDS,
     Box,
-    ThermalScene,
     add_thermal_object,
     object_parameters,
-    validate_emissivity,
     validate_placement,
-    validate_temperature_c,
 )
-from cyborgsim.thermal.objects import PATCH_GROUP, SOLID_GROUP
+from cyborgsim.worlds.thermal.scene import ThermalScene
 
 
 def _compile(root: mjcf.RootElement) -> mujoco.MjModel:

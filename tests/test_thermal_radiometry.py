@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate
 
-from cyborgsim.thermal.radiometry import (
+from cyborgsim.worlds.thermal.radiometry import (
     ABSOLUTE_ZERO_C,
     BAND_HIGH_M,
     BAND_LOW_M,

@@ -10,6 +10,8 @@ import imageio.v2 as imageio
 import numpy as np
 import pytest
 
+from cyborgsim.analysis.thermal_mosaic import render_thermal_mosaic
+from cyborgsim.bench.thermal import bench_thermal
 from cyborgsim.studies.blob import (
     DISTANCES_M,
     POSTURES,
@@ -17,8 +19,7 @@ from cyborgsim.studies.blob import (
     hottest_region,
     run_blob_study,
 )
-from cyborgsim.studies.thermal_view import render_thermal_mosaic, run_thermal_walk
-from cyborgsim.thermal.bench import bench_thermal
+from cyborgsim.studies.thermal_view import run_thermal_walk
 
 
 def test_blob_study_writes_the_summary_and_plots(tmp_path: Path) -> None:

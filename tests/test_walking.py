@@ -9,10 +9,10 @@ import math
 import numpy as np
 from conftest import random_inputs, walk
 
-from cyborgsim.arenas import InsectArena
-from cyborgsim.cpg import CpgInput
-from cyborgsim.envs import make_walk_environment
-from cyborgsim.world import InsectPlacement, PhysicsWorld, free_joint
+from cyborgsim.body.cpg import CpgInput
+from cyborgsim.worlds.arenas import InsectArena
+from cyborgsim.worlds.composer import make_walk_environment
+from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld, free_joint
 
 
 def test_walks_straight_at_constant_input() -> None:

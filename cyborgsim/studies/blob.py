@@ -33,12 +33,12 @@ from matplotlib.figure import Figure
 from scipy import ndimage
 
 from controllers.blob import Blob, detect_blob, outdoor_rule, thermal_info_pct
-from cyborgsim.interrupts import signals_deferred
-from cyborgsim.outputs import report_progress
-from cyborgsim.thermal.camera import ThermalCamera, ThermalCameraConfig
-from cyborgsim.thermal.objects import add_thermal_object
-from cyborgsim.thermal.rig import add_camera_rig, set_rig_pose
-from cyborgsim.thermal.scene import ThermalScene
+from cyborgsim.runs.interrupts import signals_deferred
+from cyborgsim.runs.outputs import report_progress
+from cyborgsim.sensors.camera_rig import add_camera_rig, set_rig_pose
+from cyborgsim.sensors.thermal_camera import ThermalCamera, ThermalCameraConfig
+from cyborgsim.worlds.thermal.objects import add_thermal_object
+from cyborgsim.worlds.thermal.scene import ThermalScene
 
 DISTANCES_M: tuple[float, ...] = tuple(round(0.6 * k, 1) for k in range(1, 10))
 POSTURES: tuple[str, ...] = ("seated", "standing")

@@ -7,7 +7,7 @@ evaluated on
   never the training seed in the manifest), so other placements, poses, temperatures, camera
   fixed patterns and a walk of its own for the camera poses, from the training ranges;
 - a shifted domain (seed ``SHIFTED_SEED_BASE + seed``): ambient, clothing and sensor noise
-  outside the training ranges (:data:`cyborgsim.thermal.dataset.SHIFTED_RANGES`).
+  outside the training ranges (:data:`cyborgsim.training.thermal_frames.SHIFTED_RANGES`).
 
 Each frame is classified at the blob centre the on-board detector finds. Distance bands use
 the horizontal distance to the target's nearest point; empty scenes have no distance and count
@@ -34,14 +34,19 @@ from controllers.classifier import (
     read_manifest,
 )
 from cyborgsim.schema import ScenarioError
-from cyborgsim.thermal.dataset import (
+from cyborgsim.training.human_classifier import (
+    DISTANCE_BANDS_M,
+    band_accuracy,
+    band_mask,
+    dataset_features,
+)
+from cyborgsim.training.thermal_frames import (
     OTHER_KINDS,
     SHIFTED_RANGES,
     TRAINING_RANGES,
     ThermalDataset,
     generate_dataset,
 )
-from cyborgsim.training import DISTANCE_BANDS_M, band_accuracy, band_mask, dataset_features
 
 HELD_OUT_SEED_BASE = 1000
 SHIFTED_SEED_BASE = 2000

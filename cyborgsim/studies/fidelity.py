@@ -4,8 +4,8 @@ One trial = world x behaviour x insect x seed: the insect starts at the centre o
 arena (small enough that walls are met within minutes) with a heading drawn from the seed, and
 walks ``minutes`` simulated minutes under the behaviour: ``natural`` (no controller) or an
 exploration strategy (``controllers.exploration.Explorer`` driving the waypoint follower on
-the tracking pose). The physics trial runs ``cyborgsim.simulation.Simulation`` (MuJoCo, 100 Hz
-controller); the kinematic one ``cyborgsim.kinematic.KinematicWorld``. The same controller
+the tracking pose). The physics trial runs ``cyborgsim.runs.simulation.Simulation`` (MuJoCo, 100 Hz
+controller); the kinematic one ``cyborgsim.worlds.kinematic.KinematicWorld``. The same controller
 class, insect profile and seed number are used in both; the random streams cannot coincide
 (the worlds draw at different instants), so distributions are compared, not paths.
 
@@ -19,10 +19,11 @@ pooled: the means in both worlds, the relative difference (kinematic - physics) 
 and a two-sample Mann-Whitney U test (scipy).
 
 Per behaviour and world, ``motion_by_state``: the share of time in each of the insect's
-states (``cyborgsim.kinematic.motion_state``: stimulated, or the natural walk's state) and the
+states (``cyborgsim.worlds.kinematic.motion_state``: stimulated, or the natural walk's state)
+and the
 mean speed and yaw rate in it, the physics' from every 10 ms step (body sway included).
 
-Wall pins (see ``cyborgsim.kinematic``): from the full-resolution path, a wall contact is an
+Wall pins (see ``cyborgsim.worlds.kinematic``): from the full-resolution path, a wall contact is an
 entry of the thorax into ``WALL_CONTACT_BAND_M`` of a wall, and a pin a contact that lasts
 ``PIN_MIN_S`` or longer. The pin probability per stimulated contact is measured on the
 physics trials of the strategies (stimulated throughout), and the kinematic trials are run
@@ -44,17 +45,17 @@ import numpy as np
 from scipy import stats
 
 from controllers.exploration import Explorer
-from cyborgsim.insect import LAB_COHORT_SIZE
-from cyborgsim.kinematic import (
+from cyborgsim.analysis import coverage
+from cyborgsim.body.profiles import LAB_COHORT_SIZE
+from cyborgsim.runs.outputs import write_json
+from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
+from cyborgsim.studies.strategies import BEHAVIOURS, check_behaviour, run_episode
+from cyborgsim.worlds.kinematic import (
     WALL_CONTACT_BAND_M,
     KinematicArena,
     KinematicParams,
     motion_state,
 )
-from cyborgsim.outputs import write_json
-from cyborgsim.studies import coverage
-from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
-from cyborgsim.studies.strategies import BEHAVIOURS, check_behaviour, run_episode
 
 ARENA_M = (3.0, 3.0)
 START_M = (0.0, 0.0)
@@ -76,7 +77,7 @@ def _physics_path(behaviour: str, seed: int, insect: int, minutes: float
                   ) -> tuple[np.ndarray, Explorer | None, dict[str, list[float]]]:
     """The physics trial: path rows (t, x, y, yaw) every 0.1 s, the controller, and per
     ``motion_state`` [time s, distance m, |turned| rad] from every 10 ms step."""
-    from cyborgsim.simulation import Simulation
+    from cyborgsim.runs.simulation import Simulation
     from cyborgsim.studies.imu import _insect, _scenario
 
     data = {"name": "fidelity", "duration_s": minutes * 60.0, "seed": seed,

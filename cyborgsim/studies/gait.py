@@ -34,19 +34,19 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy import optimize, stats
 
-from cyborgsim.arenas import InsectArena
-from cyborgsim.cpg import CpgInput
-from cyborgsim.interrupts import signals_deferred
-from cyborgsim.locomotion import MotorControl, MotorGoal
-from cyborgsim.outputs import report_progress, write_json
-from cyborgsim.signals import (
+from cyborgsim.analysis.signals import (
     dominant_frequency_hz,
     power_share_below,
     power_spectrum,
     repetition_frequency_hz,
     to_imu_rate,
 )
-from cyborgsim.world import InsectPlacement, PhysicsWorld
+from cyborgsim.body.cpg import CpgInput
+from cyborgsim.body.locomotion import MotorControl, MotorGoal
+from cyborgsim.runs.interrupts import signals_deferred
+from cyborgsim.runs.outputs import report_progress, write_json
+from cyborgsim.worlds.arenas import InsectArena
+from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld
 
 DEFAULT_FREQUENCIES_HZ = (3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0)
 
@@ -100,7 +100,7 @@ def walk_at(step_frequency_hz: float, duration_s: float = 20.0, settle_s: float 
 
 NATURAL_GOAL = MotorGoal(0.02, 0.0)  # the population's natural walking (SPEC section 6)
 # From natural walking to each goal (SPEC section 6 population means): a run (both cerci), a
-# turn (one cercus, at the natural speed, as cyborgsim.stimulation makes it) and a stop.
+# turn (one cercus, at the natural speed, as cyborgsim.body.stimulation makes it) and a stop.
 TRANSITIONS = {"run_8.4cmps": MotorGoal(0.084, 0.0),
                "turn_86.5dps": MotorGoal(0.02, float(np.radians(86.5))),
                "stop": MotorGoal(0.0, 0.0)}

@@ -1,4 +1,4 @@
-"""Measure the gait tables of ``cyborgsim.locomotion`` on the physics.
+"""Measure the gait tables of ``cyborgsim.body.locomotion`` on the physics.
 
 ``python -m cyborgsim.studies.gait_tables`` walks the insect from standing at each table
 frequency, straight at stride amplitude 1 (forward speed per Hz) and turning in place at
@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import math
 
-from cyborgsim.arenas import InsectArena
-from cyborgsim.cpg import CpgInput
-from cyborgsim.locomotion import GAIT_TABLE_FREQUENCY_HZ
-from cyborgsim.world import InsectPlacement, PhysicsWorld
+from cyborgsim.body.cpg import CpgInput
+from cyborgsim.body.locomotion import GAIT_TABLE_FREQUENCY_HZ
+from cyborgsim.worlds.arenas import InsectArena
+from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld
 
 WALK_S = 4.0
 MEASURE_S = 2.0

@@ -14,7 +14,7 @@ backpack program issuing commands. ``stimulated``: natural walking interrupted b
 of stimuli (controllers/schedule.py, steered segments).
 3D trial: up a 7.9 deg foam slope along a path through four waypoints, lateral offsets drawn
 per trial. Protocol ``guided`` (default, the source's): the insect walks naturally and the
-experimenter's hand (cyborgsim/experimenter.py, world side) blocks it when it strays from the
+experimenter's hand (cyborgsim/worlds/experimenter.py, world side) blocks it when it strays from the
 path or heads away, so it turns by itself; no stimulation. ``stimulated``: steered through the
 waypoints by the tracking-based follower (the lab steers; the estimators never see the
 tracking). Either 3D trial ends at the path's end (within 10 cm) or at the duration.
@@ -44,15 +44,15 @@ from controllers.localization import (
 )
 from controllers.schedule import RandomSteering
 from controllers.waypoints import WaypointFollower
-from cyborgsim import regimes
-from cyborgsim.experimenter import GuidingHand, HandParams
-from cyborgsim.insect import InsectProfile, cohort, save_profiles
-from cyborgsim.interrupts import signals_deferred
-from cyborgsim.outputs import report_progress, write_json
-from cyborgsim.scenario import SCHEMA, Scenario
+from cyborgsim.analysis import regimes
+from cyborgsim.analysis.signals import dominant_frequency_hz, power_share_below
+from cyborgsim.body.profiles import InsectProfile, cohort, save_profiles
+from cyborgsim.runs.interrupts import signals_deferred
+from cyborgsim.runs.outputs import report_progress, write_json
+from cyborgsim.runs.simulation import Simulation
+from cyborgsim.scenario.loader import SCHEMA, Scenario
 from cyborgsim.schema import validate
-from cyborgsim.signals import dominant_frequency_hz, power_share_below
-from cyborgsim.simulation import Simulation
+from cyborgsim.worlds.experimenter import GuidingHand, HandParams
 
 ESTIMATORS = ("plain", "improved", "double_integration")
 PROTOCOLS = {"2d": ("natural", "stimulated"), "3d": ("guided", "stimulated")}  # default first
@@ -90,7 +90,7 @@ def _insect(profile_index: int, x: float, y: float, yaw_deg: float, behaviour: s
 class Recording:
     """One recorded run: the IMU samples, the true (t, x, y, z, pitch) at the start and after
     each sample (one row more than samples), each sample's motion regime (world-side ground
-    truth, ``cyborgsim.regimes``) and the number of stimuli delivered."""
+    truth, ``cyborgsim.analysis.regimes``) and the number of stimuli delivered."""
 
     samples: list[ImuSample]
     truth: np.ndarray
@@ -376,7 +376,7 @@ PROTOCOL_TEXT = {
     ("2d", "stimulated"): "natural walking interrupted by random stimulation bursts "
                           "(controllers/schedule.py RandomSteering)",
     ("3d", "guided"): "natural walking kept on the path by the experimenter's hand, no "
-                      "stimulation (the source's 3D protocol; cyborgsim/experimenter.py)",
+                      "stimulation (the source's 3D protocol; cyborgsim/worlds/experimenter.py)",
     ("3d", "stimulated"): "steered through the waypoints by stimulation on the tracking pose "
                           "(controllers/waypoints.py WaypointFollower)",
 }

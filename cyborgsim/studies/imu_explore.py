@@ -29,8 +29,8 @@ import numpy as np
 
 from controllers.exploration import Explorer, ImuPose
 from controllers.localization import ImprovedVarianceEstimator
-from cyborgsim.outputs import write_json
-from cyborgsim.studies import coverage
+from cyborgsim.analysis import coverage
+from cyborgsim.runs.outputs import write_json
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 ARENA_M = (2.0, 3.0)
@@ -48,7 +48,7 @@ def calibration_trial(params: dict) -> dict:
 
 def explore_trial(params: dict) -> dict:
     """Runner function: one IMU-steered Levy exploration on the physics."""
-    from cyborgsim.simulation import Simulation
+    from cyborgsim.runs.simulation import Simulation
     from cyborgsim.studies.imu import _insect, _scenario
 
     t0 = time.process_time()

@@ -6,7 +6,7 @@ amplitudes, and standing still) with the MEMS IMU model; the backpack's own vari
 gravity-subtracted acceleration, (m/s^2)^2) is read once per second beside the true speed over
 that second. Fit: ln Var = ln_var_intercept + ln_var_slope * ln v over walking windows
 (v >= 5 mm/s), with the residual sd as the spread; standing windows give the standing
-variance (ln mean and sd). The result is written as ``cyborgsim/kinematic_imu_fit.py``.
+variance (ln mean and sd). The result is written as ``cyborgsim/worlds/kinematic_imu_fit.py``.
 
 Command: ``python -m cyborgsim.studies.imu_fit`` (about a minute of physics).
 """
@@ -18,11 +18,11 @@ import sys
 import numpy as np
 
 from controllers.localization import PlainVarianceEstimator
-from cyborgsim.arenas import InsectArena
+from cyborgsim.body.cpg import CpgInput
 from cyborgsim.constants import REPO_ROOT
-from cyborgsim.cpg import CpgInput
-from cyborgsim.imu import ImuParams, MemsImu
-from cyborgsim.world import InsectPlacement, PhysicsWorld
+from cyborgsim.sensors.imu import ImuParams, MemsImu
+from cyborgsim.worlds.arenas import InsectArena
+from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld
 
 # (step frequency Hz, stride amplitude): 0 Hz is standing; the rest span natural (~2 cm/s)
 # to stimulated (~8-15 cm/s) walking.
@@ -31,7 +31,7 @@ DRIVES = ((0.0, 1.0), (3.0, 0.4), (3.0, 0.6), (3.0, 1.0), (4.5, 1.0), (6.0, 1.0)
 DURATION_S = 14.0
 WALK_IN_S = 3.0
 MIN_WALK_SPEED_MPS = 0.005
-OUT = REPO_ROOT / "cyborgsim" / "kinematic_imu_fit.py"
+OUT = REPO_ROOT / "cyborgsim" / "worlds" / "kinematic_imu_fit.py"
 
 
 def windows(frequency_hz: float, amplitude: float, seed: int) -> list[tuple[float, float]]:

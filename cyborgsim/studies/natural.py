@@ -77,13 +77,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy import optimize, special, stats
 
-from cyborgsim.arenas import InsectArena
-from cyborgsim.brain import InsectBrain
-from cyborgsim.insect import InsectProfile, cohort
-from cyborgsim.natural import DrawLog, NaturalWalk, NaturalWalkParams
-from cyborgsim.outputs import write_json
+from cyborgsim.body.brain import InsectBrain
+from cyborgsim.body.natural_walk import DrawLog, NaturalWalk, NaturalWalkParams
+from cyborgsim.body.profiles import InsectProfile, cohort
+from cyborgsim.runs.outputs import write_json
 from cyborgsim.studies.runner import RunnerConfig, Trial, TrialResults, run_trials
-from cyborgsim.world import InsectPlacement, PhysicsWorld
+from cyborgsim.worlds.arenas import InsectArena
+from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld
 
 WALL_BAND_M = 0.04
 SMOOTH_S = 0.3

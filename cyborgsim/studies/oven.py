@@ -27,7 +27,6 @@ events log, and the CPU time of the trial. Trials run on the shared study runner
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from pathlib import Path
@@ -38,15 +37,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from controllers.calibration import calibrate_gain
-from controllers.localization import ImprovedVarianceEstimator
 from controllers.navigation import SteeringParams
 from controllers.thermal_nav import ImuNavigator, ThermalNavParams, TrackingNavigator
-from cyborgsim.insect import InsectProfile, cohort, save_profiles
-from cyborgsim.outputs import write_json
-from cyborgsim.scenario import SCHEMA, Scenario
+from cyborgsim.body.profiles import InsectProfile, cohort, save_profiles
+from cyborgsim.runs.backpacks import IMU_GAIN_KEY, calibrate_imu_gain
+from cyborgsim.runs.outputs import write_json
+from cyborgsim.runs.simulation import Simulation
+from cyborgsim.scenario.loader import SCHEMA, Scenario
 from cyborgsim.schema import validate
-from cyborgsim.simulation import IMU_GAIN_KEY, Simulation
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 VARIANTS = ("tracking", "imu")
@@ -92,27 +90,6 @@ def oven_scenario(variant: str, start_yaw_deg: float, seed: int, oven_c: float,
                      "y_m": OVEN_XY_M[1], "yaw_deg": -90.0,
                      "params": {"surface_c": oven_c}}],
     }
-
-
-def calibrate_imu_gain(profile: InsectProfile, seed: int = 0) -> float:
-    """The 5 s free-run gain calibration (SPEC section 2) of the improved estimator (2D) for
-    one insect on the floor: released walking straight at its natural speed, timed from 2 s
-    after release, its tracked path length compared with the estimator's."""
-    data = {"name": "imu-calibration", "duration_s": 7.0, "seed": seed,
-            "arena": {"size_m": [8.0, 8.0]},
-            "insects": [{"x_m": -3.0, "y_m": 0.0, "behaviour": "steady"}]}
-    scenario = Scenario(Path("<oven calibration>"), validate("oven calibration", data, SCHEMA))
-    sim = Simulation(scenario, controllers=[None], profiles=[profile])
-    samples, xy = [], []
-    for k in range(round(7.0 / sim.world.control_timestep_s)):
-        sample = sim.step()[0]
-        if k >= 200:
-            samples.append(sample)
-            xy.append(sim.true_pose(0)[:2])
-    points = np.array(xy)[::10]
-    distance = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
-    factory = functools.partial(ImprovedVarianceEstimator, mode="2d")
-    return calibrate_gain(samples, distance, factory).gain
 
 
 def _navigator(variant: str, gain: float | None, mode: str):

@@ -24,9 +24,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from controllers.api import Channel, StimulationCommand
-from cyborgsim.arenas import InsectArena
-from cyborgsim.brain import InsectBrain, SteadyWalk
-from cyborgsim.insect import (
+from cyborgsim.body.brain import InsectBrain, SteadyWalk
+from cyborgsim.body.profiles import (
     ANGULAR_SPEED_DPS,
     NATURAL_SPEED_MPS,
     STIMULATED_SPEED_MPS,
@@ -34,9 +33,10 @@ from cyborgsim.insect import (
     cohort,
     save_profiles,
 )
-from cyborgsim.interrupts import signals_deferred
-from cyborgsim.outputs import report_progress, write_json
-from cyborgsim.world import InsectPlacement, PhysicsWorld
+from cyborgsim.runs.interrupts import signals_deferred
+from cyborgsim.runs.outputs import report_progress, write_json
+from cyborgsim.worlds.arenas import InsectArena
+from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld
 
 STIMULUS_ON_S = 1.5
 SETTLE_S = 0.5

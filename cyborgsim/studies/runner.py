@@ -11,7 +11,7 @@ rerun reuses a trial file only when both match; one made with other parameters, 
 cannot be read (corrupt, truncated), is computed again (the latter with a warning). So an
 interrupted study loses only the trials under way: Ctrl-C or SIGTERM stops the run, keeps what
 finished and returns ``interrupted=True``. Two runs writing to one trial folder at once are
-refused (the folder's lock, ``cyborgsim.outputs.OutputLock``). Each run that computed trials
+refused (the folder's lock, ``cyborgsim.runs.outputs.OutputLock``). Each run that computed trials
 adds its ``TrialResults.summary()`` (workers, trials computed and reused, wall-clock time) to
 ``trial_dir/_runs.json``.
 
@@ -43,7 +43,7 @@ import warnings
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
-from cyborgsim.outputs import OutputLock, sigterm_as_interrupt
+from cyborgsim.runs.outputs import OutputLock, sigterm_as_interrupt
 from cyborgsim.schema import ScenarioError
 
 CONNECT_TIMEOUT_S = 5.0  # an existing scheduler that does not answer within this is an error

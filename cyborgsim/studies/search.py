@@ -3,7 +3,7 @@
 One trial = one seed of the scenario (``--seed`` + k): the same insect (the scenario's
 profile), new IMU and camera noise, behaviour, responses and Phase I draws. Each trial runs
 the physics with the on-board explorer until it confirms a person or the time limit
-(``cyborgsim.search.simulate``) on the study runner.
+(``cyborgsim.runs.search_run.simulate``) on the study runner.
 
 summary.json: success rate (a person confirmed and the source really a person), time to find
 (mean, sd, median, over the successes; the time limit for the others), false alarms (a
@@ -27,8 +27,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from cyborgsim import scenario as scenario_mod
-from cyborgsim.outputs import write_json
+from cyborgsim.runs.outputs import write_json
+from cyborgsim.scenario import loader as scenario_mod
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 PATH_DECIMATION = 100  # one trajectory point per simulated second (100 Hz rows)
@@ -36,7 +36,7 @@ PATH_DECIMATION = 100  # one trajectory point per simulated second (100 Hz rows)
 
 def search_trial(params: dict) -> dict:
     """One trial (the runner's trial function): the scenario at one seed."""
-    from cyborgsim.search import simulate, summarize
+    from cyborgsim.runs.search_run import simulate, summarize
 
     sc = scenario_mod.load(params["scenario"])
     sc = dataclasses.replace(sc, data={**sc.data, "seed": params["seed"]})

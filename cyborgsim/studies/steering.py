@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from controllers.navigation import MODES
-from cyborgsim import scenario as scenario_mod
-from cyborgsim.outputs import write_json
-from cyborgsim.scenario import Scenario
-from cyborgsim.simulation import Simulation
+from cyborgsim.runs.backpacks import build_simulation
+from cyborgsim.runs.outputs import write_json
+from cyborgsim.scenario import loader as scenario_mod
+from cyborgsim.scenario.loader import Scenario
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 SCENARIO = "waypoints"
@@ -34,7 +34,7 @@ def steering_trial(params: dict) -> dict:
     insect = data["insects"][0]
     insect["profile"] = params["insect"]
     insect["controller"]["mode"] = params["mode"]
-    sim = Simulation(Scenario(base.path, data))
+    sim = build_simulation(Scenario(base.path, data))
     follower = sim.rigs[0].controller
     n = round(data["duration_s"] / sim.world.control_timestep_s)
     xy = [sim.true_pose(0)[:2]]

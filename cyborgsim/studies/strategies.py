@@ -6,7 +6,7 @@ strategies of ``controllers.exploration`` driving the waypoint follower with the
 (the source's wheeled robot in ARGoS knew its position). Two scenarios: ``coverage`` (no
 target; coverage % over time) and ``target`` (one target at (4.0, -4.5) m, detected within
 0.5 m; search time, success within the run). Trial k of a behaviour and scenario uses insect
-k mod 4 of the lab cohort (``cyborgsim.insect.cohort``) and its own seed; both scenarios use
+k mod 4 of the lab cohort (``cyborgsim.body.profiles.cohort``) and its own seed; both scenarios use
 the same insects and seeds. The target is passive -- nothing the insect or the backpack does
 depends on it before it is detected, and detection ends a target trial -- so the target trial
 of a seed is exactly the prefix of its coverage trial up to the first detection. Each seed is
@@ -14,7 +14,7 @@ therefore run once for the full time with the detector watching, and gives both:
 curve (no target) and the first detection time (target; no detection within the run = failure).
 This halves the work and changes no result.
 
-Coverage definition (``cyborgsim.studies.coverage``): the share of the arena's 10 cm cells
+Coverage definition (``cyborgsim.analysis.coverage``): the share of the arena's 10 cm cells
 whose centre has come within the 0.5 m detection radius of the insect -- the area the human
 detector has swept, which is what a search needs; ``cell_coverage_pct_at_h`` also gives the
 SPEC section 8 definition (cells of 10 cm crossed by the thorax).
@@ -33,11 +33,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from controllers.exploration import STRATEGIES, Explorer, check_strategy
-from cyborgsim.insect import LAB_COHORT_SIZE, cohort
-from cyborgsim.kinematic import KinematicArena, KinematicParams, KinematicWorld
-from cyborgsim.outputs import write_json
-from cyborgsim.studies import coverage
+from cyborgsim.analysis import coverage
+from cyborgsim.body.profiles import LAB_COHORT_SIZE, cohort
+from cyborgsim.runs.outputs import write_json
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
+from cyborgsim.worlds.kinematic import KinematicArena, KinematicParams, KinematicWorld
 
 BEHAVIOURS = ("natural", *STRATEGIES)
 ARENA_M = (20.0, 20.0)
@@ -118,7 +118,7 @@ def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, see
                        target_m: tuple[float, float] = TARGET_M,
                        wall_pin_probability: float = 0.0) -> dict:
     """SPEC section 7 study; writes summary.json and plots into out_dir. wall_pin_probability:
-    the kinematic world's wall pins (0: none; see ``cyborgsim.kinematic``)."""
+    the kinematic world's wall pins (0: none; see ``cyborgsim.worlds.kinematic``)."""
     for b in behaviours:
         check_behaviour(b)
     if not (trials >= 1 and hours > 0):
@@ -144,7 +144,7 @@ def run_strategy_study(out_dir: Path, trials: int = 30, hours: float = 24.0, see
                      "target_m": list(target_m), "detection_radius_m": 0.5,
                      "hours": hours, "trials_per_behaviour_and_scenario": trials,
                      "scenarios": "one run per seed serves both (the target is passive)",
-                     "seed": seed, "world": "kinematic (cyborgsim.kinematic)",
+                     "seed": seed, "world": "kinematic (cyborgsim.worlds.kinematic)",
                      "wall_pin_probability": wall_pin_probability,
                      "coverage": "share of 10 cm cells whose centre came within 0.5 m of the "
                                  "insect (detector swept); cell_coverage: 10 cm cells crossed",

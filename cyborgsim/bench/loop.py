@@ -1,0 +1,155 @@
+"""Benchmarks (``python -m cyborgsim bench``): throughput and latency figures, never in tests."""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+
+from cyborgsim.body.cpg import CpgInput
+from cyborgsim.sensors.imu import IdealImu, ImuParams, MemsImu
+from cyborgsim.worlds.arenas import InsectArena
+from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld
+
+
+def _walking_inputs(n: int, seed: int = 0) -> list[CpgInput]:
+    """Piecewise-constant random CPG inputs (new values every 0.5 s), reproducible."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(0, n, 50):
+        cmd = CpgInput(rng.uniform(3.0, 9.0), rng.uniform(0.5, 1.5), rng.uniform(0.5, 1.5))
+        out.extend([cmd] * 50)
+    return out[:n]
+
+
+class _BackpackStandIn:
+    """Minimal on-board work per observation, standing in for a controller: it reads it."""
+
+    def step(self, observation: dict) -> None:
+        self.last = observation
+
+
+def bench_physics(control_steps: int = 3000, repeats: int = 3) -> dict:
+    """Raw mj_step throughput vs the closed loop on the same walking motion, steps/s.
+
+    Closed loop, per 10 ms control period: CPG, actuator commands, 10 physics steps with the
+    IMU-site readings copied at each, the observables (IMU acceleration, angular velocity and
+    orientation, joint positions and velocities, foot contact forces) and a controller call.
+    ``..._with_imu_model`` adds the MEMS IMU model (filter, noise, on-chip fusion) that turns
+    the readings into backpack samples. The raw figure replays the exact actuator commands of
+    the closed loop through a bare ``mj_step`` loop, so all step the same motion. Best of
+    ``repeats``, each mode timed in turn.
+    """
+    world = PhysicsWorld(InsectArena(size_m=(8.0, 8.0), wall_height_m=0.05),
+                         [InsectPlacement(x_m=0.0, y_m=0.0)])
+    imu = MemsImu(ImuParams(), np.random.default_rng(0), world.physics_timestep_s)
+    controller = _BackpackStandIn()
+    inputs = _walking_inputs(control_steps)
+    n_sub = world.n_substeps
+    h = world.handles[0]
+    qpos, qvel, sensordata = world.data.qpos, world.data.qvel, world.data.sensordata
+    ctrl_log = np.zeros((control_steps, world.model.nu))
+    ctrl_view = world.data.ctrl
+
+    def closed_loop(with_imu_model: bool) -> float:
+        world.reset()
+        imu.reset(world.imu_true_quat_wxyz(0))
+        t0 = time.perf_counter()
+        for k, cmd in enumerate(inputs):
+            world.step([cmd])
+            observation = {"joint_positions": qpos[h.joint_qpos_adr],
+                           "joint_velocities": qvel[h.joint_qvel_adr],
+                           "foot_contacts": sensordata[h.touch_adr]}
+            if with_imu_model:
+                observation["imu"] = imu.process_block(world.time_s, world.imu_block[0])
+            else:
+                observation["imu"] = sensordata[h.accel_adr:h.accel_adr + 10].copy()
+            controller.step(observation)
+            ctrl_log[k] = ctrl_view
+        return control_steps * n_sub / (time.perf_counter() - t0)
+
+    def raw_replay() -> float:
+        world.reset()
+        m, d = world.model, world.data
+        t0 = time.perf_counter()
+        for k in range(control_steps):
+            ctrl_view[:] = ctrl_log[k]
+            for _ in range(n_sub):
+                mujoco.mj_step(m, d)
+        return control_steps * n_sub / (time.perf_counter() - t0)
+
+    closed, closed_imu, raw = [], [], []
+    for _ in range(repeats):
+        closed.append(closed_loop(False))
+        raw.append(raw_replay())
+        closed_imu.append(closed_loop(True))
+        raw.append(raw_replay())
+    raw_sps, closed_sps, imu_sps = max(raw), max(closed), max(closed_imu)
+    return {
+        "raw_steps_per_s": raw_sps,
+        "closed_loop_steps_per_s": closed_sps,
+        "ratio": closed_sps / raw_sps,
+        "real_time_factor": closed_sps * world.physics_timestep_s,
+        "closed_loop_with_imu_model_steps_per_s": imu_sps,
+        "ratio_with_imu_model": imu_sps / raw_sps,
+        "real_time_factor_with_imu_model": imu_sps * world.physics_timestep_s,
+        "raw_real_time_factor": raw_sps * world.physics_timestep_s,
+        "timestep_s": world.physics_timestep_s,
+        "control_timestep_s": world.control_timestep_s,
+        "simulated_s_per_repeat": control_steps * world.control_timestep_s,
+        "method": "best of repeats; raw replays the closed loop's actuator commands",
+    }
+
+
+def bench_composer(control_steps: int = 1000) -> dict:
+    """The dm_control composer environment on the same kind of motion, steps/s."""
+    from cyborgsim.worlds.composer import make_walk_environment
+
+    env = make_walk_environment(arena_size_m=(8.0, 8.0))
+    env.reset()
+    inputs = _walking_inputs(control_steps)
+    actions = [np.array([c.step_frequency_hz, c.amplitude_left, c.amplitude_right,
+                         c.lift_scale]) for c in inputs]
+    n_sub = round(env.control_timestep() / env.physics.timestep())
+    t0 = time.perf_counter()
+    for a in actions:
+        env.step(a)
+    sps = control_steps * n_sub / (time.perf_counter() - t0)
+    return {"composer_steps_per_s": sps,
+            "composer_real_time_factor": sps * env.physics.timestep()}
+
+
+def bench_ideal_imu(n: int = 5000) -> dict:
+    """Per-sample cost of the IMU models, us."""
+    block = np.zeros((10, 3))
+    block[:, 2] = 9.81
+    out = {}
+    for name, imu in (("mems", MemsImu(ImuParams(), np.random.default_rng(0))),
+                      ("ideal", IdealImu())):
+        q = np.array([1.0, 0.0, 0.0, 0.0])
+        imu.reset(q)
+        t0 = time.perf_counter()
+        for k in range(n):
+            imu.process(k * 0.01, block, block * 0.0, q)
+        out[f"imu_{name}_us_per_sample"] = (time.perf_counter() - t0) / n * 1e6
+    return out
+
+
+def bench_kinematic(hours: float = 1.0) -> dict:
+    """Kinematic world throughput on the strategy study's setting (20 m arena, tracking):
+    CPU seconds per simulated insect-hour for a navigated behaviour (Levy) and the natural
+    walk, and the full strategy study's CPU time projected from them (30 seeds x (4
+    strategies + natural) x 24 h; both scenarios come from one run per seed)."""
+    from cyborgsim.studies.strategies import run_episode
+
+    out = {}
+    for behaviour in ("levy", "natural"):
+        t0 = time.process_time()
+        run_episode(behaviour, 1, 0, hours, (4.0, -4.5), stop_on_detection=False)
+        out[f"kinematic_{behaviour}_cpu_s_per_insect_hour"] = (time.process_time() - t0) / hours
+    per_seed = 24.0 * (4 * out["kinematic_levy_cpu_s_per_insect_hour"]
+                       + out["kinematic_natural_cpu_s_per_insect_hour"])
+    out["strategy_study_projected_cpu_s"] = 30 * per_seed
+    out["strategy_study_projected_wall_s_2_cores"] = 30 * per_seed / 2
+    return out

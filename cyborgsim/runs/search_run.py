@@ -1,0 +1,506 @@
+"""The human search as a run: the physics with the on-board explorer until a person is
+confirmed or the time limit (SPEC section 9), what it recorded, and its truth.
+
+``run_search`` (``python -m cyborgsim scenario indoor|outdoor|PATH``) writes into the output
+folder:
+- ``summary.json``: found (a person confirmed, and the source at the blob really a person),
+  time to find, the phase timeline (every transition with its reason), the victim report and
+  its error against the person's true position, the distance walked, the localization error
+  of the explorer's own pose, false alarms, warm-air patches met and rejected, real-time
+  factor and CPU time; ``interrupted`` when stopped by Ctrl-C / SIGTERM;
+- ``trajectory.csv``: true pose, the explorer's pose estimate and phase at 100 Hz;
+- ``thermal_frames.npz``: every frame (C) with its capture time and the phase it was taken in;
+- ``map.png``: top view, trajectory coloured by phase, buildings/walls, heat sources, the
+  Phase I/III detections (explorer's pose), the true person and the reported position;
+- with ``--video``: ``search.mp4``, an overhead view (MuJoCo offscreen render, EGL; where no
+  OpenGL context can be made, the same view drawn with OpenCV) with the current thermal
+  frame and phase inset, one video frame per second of simulated time, played at 8 fps.
+
+Truth (world side, never seen by the backpack): at every trigger and every Phase III
+decision the source at the blob is looked up on the camera's rays (``ThermalCamera.coverage``
+of each solid object over the 3 x 3 pixels around the blob; at least 25 % coverage names
+it); failing that, an active warm-air patch whose ellipsoid (its largest radius) the blob's
+ray passes through, or which holds the camera, names it; else "background". A false alarm
+is a "person" decision on a source that is not a person.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from controllers.explorer import (
+    FOUND,
+    PHASE1,
+    PHASE2,
+    PHASE3_CHECK,
+    PHASES,
+    HumanSearch,
+)
+from cyborgsim.runs.backpacks import build_simulation
+from cyborgsim.runs.interrupts import signals_deferred
+from cyborgsim.runs.outputs import staged_output, write_csv, write_json
+from cyborgsim.runs.simulation import Simulation
+from cyborgsim.scenario.loader import Scenario
+from cyborgsim.schema import ScenarioError
+
+PHASE_COLOURS = {PHASE1: "tab:blue", PHASE2: "tab:orange", PHASE3_CHECK: "tab:red",
+                 FOUND: "tab:green"}
+PHASE_BGR = {PHASE1: (180, 119, 31), PHASE2: (14, 127, 255), PHASE3_CHECK: (40, 39, 214),
+             FOUND: (44, 160, 44)}
+SEARCH_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "yaw_rad", "est_x_m", "est_y_m", "est_yaw_rad",
+                  "phase")
+COVERAGE_MIN = 0.25  # share of the 3 x 3 blob window an object must cover to be "at the blob"
+# One video frame per simulated second (the camera's 1 Hz), played at 8 frames per second: a
+# software (EGL) render costs about 0.1 s of CPU per 480 px frame, twice the physics of that
+# second.
+VIDEO_PERIOD_S = 1.0
+VIDEO_FPS = 8.0
+PANEL_PX = 176  # the side panel: time, phase, the latest thermal frame
+
+
+def search_insect(scenario: Scenario) -> int:
+    """Index of the (first) insect with the search controller; ScenarioError if none."""
+    for i, insect in enumerate(scenario.data["insects"]):
+        if insect["controller"]["kind"] == "search":
+            return i
+    raise ScenarioError(f"{scenario.path}: no insect has controller kind 'search'")
+
+
+def is_search(scenario: Scenario) -> bool:
+    return any(i["controller"]["kind"] == "search" for i in scenario.data["insects"])
+
+
+class TruthLabeler:
+    """What really is at a blob (module docstring); world side."""
+
+    def __init__(self, sim: Simulation, index: int):
+        self.sim, self.index = sim, index
+        self.camera = sim.rigs[index].camera
+        scene, model = sim.thermal_scene, sim.world.model
+        self.solids: dict[str, tuple[str, np.ndarray]] = {}
+        self.patches: dict[int, str] = {}
+        for name, obj in scene.objects.items():
+            ids = np.array([scene.geom_id(model, f"{name}_{p.part}") for p in obj.parts])
+            if obj.patch is not None:
+                self.patches[int(ids[0])] = name
+            elif obj.solid:
+                self.solids[name] = (obj.kind, ids)
+
+    def label(self, u: int | None, v: int | None, t_s: float) -> dict:
+        if u is None or v is None:
+            return {"object": "none", "kind": "none"}
+        w = self.sim.world
+        model, data = w.model, w.data
+        r0, c0 = max(v - 2, 0), max(u - 2, 0)
+        best, best_cov = None, 0.0
+        for name, (kind, ids) in self.solids.items():
+            cov = float(self.camera.coverage(model, data, ids)[r0: v + 1, c0: u + 1].mean())
+            if cov > best_cov:
+                best, best_cov = (name, kind), cov
+        if best is not None and best_cov >= COVERAGE_MIN:
+            return {"object": best[0], "kind": best[1], "coverage": round(best_cov, 3)}
+        cam = self.camera.cam_id
+        origin = data.cam_xpos[cam]
+        rot = data.cam_xmat[cam].reshape(3, 3)
+        half = math.tan(math.radians(self.camera.config.fov_deg / 2.0))
+        n = self.camera.config.resolution_px
+        ray = rot @ np.array([half * (2.0 * (u - 0.5) / n - 1.0),
+                              half * (1.0 - 2.0 * (v - 0.5) / n), -1.0])  # camera: -z ahead
+        for state in self.sim.thermal_scene.patch_states(model, t_s):
+            to_centre = data.geom_xpos[state.geom_id] - origin
+            dist = float(np.linalg.norm(to_centre))
+            radius = float(model.geom_size[state.geom_id].max())
+            angle = math.acos(float(np.clip(ray @ to_centre / (np.linalg.norm(ray) * dist),
+                                            -1.0, 1.0)))
+            if dist <= radius or angle <= math.asin(radius / dist):
+                return {"object": self.patches.get(state.geom_id, "patch"),
+                        "kind": "warm_air_patch"}
+        return {"object": "background", "kind": "none"}
+
+
+@dataclass
+class SearchRecord:
+    """What a search run recorded (world side and on board)."""
+
+    rows: list[tuple] = field(default_factory=list)
+    frames: list[np.ndarray] = field(default_factory=list)
+    frame_times_s: list[float] = field(default_factory=list)
+    frame_phases: list[str] = field(default_factory=list)
+    labels: list[dict] = field(default_factory=list)  # truth at each trigger / decision
+    interrupted: bool = False
+    wall_s: float = 0.0
+    cpu_s: float = 0.0
+
+
+def simulate(scenario: Scenario, progress: bool = False, video: VideoWriter | None = None
+             ) -> tuple[Simulation, HumanSearch, SearchRecord]:
+    """Run the physics with the explorer until it confirms a person or the time limit."""
+    sim = build_simulation(scenario)
+    index = search_insect(scenario)
+    explorer = sim.rigs[index].controller
+    truth = TruthLabeler(sim, index)
+    rec = SearchRecord()
+    dt = sim.world.control_timestep_s
+    n_steps = round(scenario.duration_s / dt)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(scenario.duration_s), unit="sim s", desc=scenario.name,
+                   leave=True, dynamic_ncols=True)
+    phase_code = {p: k for k, p in enumerate(PHASES)}
+    seen_events = 0
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    try:
+        for k in range(1, n_steps + 1):
+            sim.step()
+            rig = sim.rigs[index]
+            x, y, z, yaw, _, _ = sim.true_pose(index)
+            pose = explorer.pose
+            rec.rows.append((sim.time_s, x, y, z, yaw, pose.x_m if pose else math.nan,
+                             pose.y_m if pose else math.nan, pose.yaw_rad if pose else math.nan,
+                             phase_code[explorer.phase]))
+            obs = rig.observation
+            if obs.thermal_frame_c is not None:
+                rec.frames.append(obs.thermal_frame_c)
+                rec.frame_times_s.append(obs.t_s)
+                rec.frame_phases.append(explorer.phase)
+            for event in explorer.events[seen_events:]:
+                if event["event"] in ("trigger", "phase3_decision", "recapture_rejected",
+                                      "ignored_near_rejected"):
+                    u = event.get("u")
+                    v = event.get("v")
+                    rec.labels.append({"t_s": event["t_s"], "event": event["event"],
+                                       "is_person": event.get("is_person"),
+                                       **truth.label(u, v, sim.time_s)})
+            seen_events = len(explorer.events)
+            if video is not None and sim.time_s >= video.next_t_s - 1e-9:
+                video.add(sim, index, explorer, rec)
+            if bar is not None and k % round(1.0 / dt) == 0:
+                bar.update(1)
+                bar.set_postfix_str(f"t = {sim.time_s:.0f} s, {explorer.phase}")
+            if explorer.done:
+                break
+    except KeyboardInterrupt:
+        rec.interrupted = True
+    finally:
+        if bar is not None:
+            bar.close()
+    rec.wall_s = time.perf_counter() - wall0
+    rec.cpu_s = time.process_time() - cpu0
+    return sim, explorer, rec
+
+
+def person_position(scenario: Scenario) -> tuple[float, float] | None:
+    """True (x, y) of the scenario's person (the first object of a person kind), m."""
+    for o in scenario.data["objects"]:
+        if o["kind"].startswith("person"):
+            return (o["x_m"], o["y_m"])
+    return None
+
+
+def summarize(scenario: Scenario, sim: Simulation, explorer: HumanSearch,
+              rec: SearchRecord) -> dict:
+    """The run's summary (module docstring)."""
+    table = np.array(rec.rows) if rec.rows else np.zeros((0, len(SEARCH_COLUMNS)))
+    end_s = float(table[-1, 0]) if len(table) else 0.0
+    steps = np.linalg.norm(np.diff(table[::10, 1:3], axis=0), axis=1) if len(table) > 10 \
+        else np.zeros(1)
+    loc_err = np.hypot(table[:, 5] - table[:, 1], table[:, 6] - table[:, 2]) if len(table) \
+        else np.zeros(1)
+    person = person_position(scenario)
+    report = explorer.report
+    decisions = [lab for lab in rec.labels if lab["event"] == "phase3_decision"]
+    person_decisions = [lab for lab in decisions if lab["is_person"]]
+    false_alarms = [lab for lab in person_decisions if not lab["kind"].startswith("person")]
+    confirmed_truth = None
+    if report is not None:
+        tail = person_decisions[-report["frames"]:]
+        confirmed_truth = tail[-1]["kind"] if tail else None
+    found = report is not None and confirmed_truth is not None and \
+        confirmed_truth.startswith("person")
+    victim_error = None
+    if report is not None and report["position_m"] is not None and person is not None:
+        victim_error = math.hypot(report["position_m"][0] - person[0],
+                                  report["position_m"][1] - person[1])
+    triggers = [lab for lab in rec.labels if lab["event"] == "trigger"]
+    rejected = [lab for lab in rec.labels if lab["event"] == "recapture_rejected"]
+    patch_triggers = [lab for lab in triggers if lab["kind"] == "warm_air_patch"]
+    # A trigger's outcome is the next labelled event: its re-capture rejected it, or it went on
+    # (a Phase III decision, or the re-capture passed and the next event came later).
+    outcome = {id(a): b["event"] for a, b in zip(rec.labels, rec.labels[1:], strict=False)}
+    patch_rejected = sum(1 for lab in patch_triggers
+                         if outcome.get(id(lab)) == "recapture_rejected")
+    i_confirm = None
+    if report is not None:
+        i_confirm = int(np.searchsorted(table[:, 0], report["t_s"]))
+        i_confirm = min(i_confirm, len(table) - 1)
+    sim_s = end_s
+    return {
+        "scenario": scenario.name,
+        "scenario_file": str(scenario.path),
+        "seed": scenario.seed,
+        "environment": explorer.params.environment,
+        "pose_source": "tracking" if explorer.uses_tracking else "imu",
+        "interrupted": rec.interrupted,
+        "found": found,
+        "confirmed": report is not None,
+        "confirmed_source": confirmed_truth,
+        "time_to_find_s": report["t_s"] if found else None,
+        "time_limit_s": scenario.duration_s,
+        "simulated_s": sim_s,
+        "phase_timeline": explorer.timeline(end_s),
+        "victim_report": report,
+        "person_true_xy_m": list(person) if person else None,
+        "victim_error_m": victim_error,
+        "distance_walked_m": float(steps.sum()),
+        "localization_error_m": {
+            "at_confirmation": float(loc_err[i_confirm]) if i_confirm is not None else None,
+            "at_end": float(loc_err[-1]) if len(loc_err) else None,
+            "max": float(np.nanmax(loc_err)) if len(loc_err) else None,
+        },
+        "counts": explorer.counts,
+        "false_alarms": len(false_alarms),
+        "false_alarm_sources": sorted({lab["object"] for lab in false_alarms}),
+        "phase3_decisions": len(decisions),
+        "triggers_by_source_kind": _count(lab["kind"] for lab in triggers),
+        "patches_met": len(patch_triggers),
+        "patches_rejected_by_recapture": patch_rejected,
+        "recapture_rejections": len(rejected),
+        "phase1_destinations": len(explorer.destinations),
+        "rejected_sources_m": [list(s) for s in explorer.rejected_sources],
+        "thermal_frames": len(rec.frames),
+        "wall_clock_s": rec.wall_s,
+        "cpu_s": rec.cpu_s,
+        "real_time_factor": sim_s / rec.wall_s if rec.wall_s > 0 else None,
+        "cpu_real_time_factor": sim_s / rec.cpu_s if rec.cpu_s > 0 else None,
+        "transitions": explorer.transitions,
+        "truth_at_decisions": rec.labels,
+    }
+
+
+def _count(items) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for item in items:
+        out[item] = out.get(item, 0) + 1
+    return out
+
+
+def run_search(scenario: Scenario, out_dir: Path, video: bool = False,
+               progress: bool = True) -> dict:
+    """Run a search scenario and write its outputs (module docstring)."""
+    search_insect(scenario)
+    with staged_output(out_dir) as staging:
+        writer = VideoWriter(staging / "search.mp4", scenario) if video else None
+        try:
+            sim, explorer, rec = simulate(scenario, progress, writer)
+        finally:
+            if writer is not None:
+                writer.close()
+        with signals_deferred():  # a second signal cannot break the write
+            summary = summarize(scenario, sim, explorer, rec)
+            if writer is not None:
+                summary["video"] = {"file": "search.mp4", "frames": writer.count,
+                                    "renderer": writer.renderer_name}
+            write_json(staging / "summary.json", summary)
+            write_csv(staging / "trajectory.csv", SEARCH_COLUMNS,
+                      np.array(rec.rows) if rec.rows else np.zeros((0, len(SEARCH_COLUMNS))))
+            if rec.frames:
+                np.savez_compressed(staging / "thermal_frames.npz",
+                                    frames_c=np.stack(rec.frames),
+                                    times_s=np.array(rec.frame_times_s),
+                                    phases=np.array(rec.frame_phases))
+            plot_map(staging / "map.png", scenario, rec, explorer, summary)
+    return summary
+
+
+def plot_map(path: Path, scenario: Scenario, rec: SearchRecord, explorer: HumanSearch,
+             summary: dict) -> None:
+    """Top view: trajectory coloured by phase, walls/buildings, heat sources, detections and
+    the victim report."""
+    sx, sy = scenario.data["arena"]["size_m"]
+    fig, ax = plt.subplots(figsize=(6.5, 6.5 * max(sy / sx, 0.6)))
+    ax.add_patch(plt.Rectangle((-sx / 2, -sy / 2), sx, sy, fill=False, lw=1.5, color="0.3"))
+    for b in scenario.data["arena"]["boxes"]:
+        ax.add_patch(plt.Rectangle((b["x_m"] - b["length_m"] / 2, b["y_m"] - b["width_m"] / 2),
+                                   b["length_m"], b["width_m"], angle=b["yaw_deg"],
+                                   rotation_point="center", color="0.7"))
+    markers = {"person": ("*", "tab:red", 16), "warm_air_patch": ("o", "gold", 10),
+               "ceiling_lamp": ("P", "orange", 10), "ac_unit": ("s", "brown", 9)}
+    for o in scenario.data["objects"]:
+        kind = "person" if o["kind"].startswith("person") else o["kind"]
+        m, c, s = markers.get(kind, ("^", "purple", 9))
+        ax.plot(o["x_m"], o["y_m"], m, color=c, ms=s, mec="k", mew=0.5)
+        ax.annotate(o["name"], (o["x_m"], o["y_m"]), fontsize=7, xytext=(5, 4),
+                    textcoords="offset points")
+    table = np.array(rec.rows) if rec.rows else np.zeros((0, len(SEARCH_COLUMNS)))
+    for code, phase in enumerate(PHASES):
+        sel = table[:, 8] == code
+        if sel.any():
+            xy = np.where(sel[:, None], table[:, 1:3], np.nan)
+            ax.plot(xy[:, 0], xy[:, 1], lw=1.3, color=PHASE_COLOURS[phase], label=f"{phase}")
+    if len(table) and explorer.uses_tracking is False:
+        ax.plot(table[:, 5], table[:, 6], lw=0.8, ls=":", color="0.4",
+                label="IMU position estimate")
+    for d in explorer.detections:
+        c = "tab:orange" if d["phase"] == PHASE1 else "tab:red"
+        ax.plot(d["x_m"], d["y_m"], "x", color=c, ms=5)
+    if explorer.detections:
+        ax.plot([], [], "x", color="tab:orange", label="Phase I trigger (own pose)")
+        ax.plot([], [], "x", color="tab:red", label="Phase III frame (own pose)")
+    report = explorer.report
+    if report is not None and report["position_m"] is not None:
+        ax.plot(*report["position_m"], "D", color="tab:green", ms=9, mec="k",
+                label="reported victim")
+        ax.plot([report["explorer_pose_m"][0], report["position_m"][0]],
+                [report["explorer_pose_m"][1], report["position_m"][1]], "--", color="tab:green",
+                lw=0.8)
+    if len(table):
+        ax.plot(table[0, 1], table[0, 2], "go", ms=6, mec="k")
+        ax.plot(table[-1, 1], table[-1, 2], "ks", ms=5)
+    ax.set_aspect("equal")
+    ax.set_xlim(-sx / 2 - 0.05, sx / 2 + 0.05)
+    ax.set_ylim(-sy / 2 - 0.05, sy / 2 + 0.05)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    err = summary["victim_error_m"]
+    title = (f"{scenario.name} (seed {scenario.seed}): "
+             + (f"found at {summary['time_to_find_s']:.0f} s, report error {err:.2f} m"
+                if summary["found"] else
+                ("confirmed a non-person" if summary["confirmed"] else "not found")))
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc="best", fontsize=6.5)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+class VideoWriter:
+    """The overhead video (module docstring): MuJoCo offscreen render where an OpenGL context
+    can be made, else an OpenCV drawing of the same top view."""
+
+    def __init__(self, path: Path, scenario: Scenario, width: int = 480):
+        self.path, self.scenario = path, scenario
+        sx, sy = scenario.data["arena"]["size_m"]
+        self.width = width - width % 2
+        self.height = round(self.width * sy / sx) // 2 * 2
+        self.next_t_s = 0.0
+        self.count = 0
+        self.renderer_name: str | None = None
+        self._renderer = None
+        self._camera = None
+        self._writer: cv2.VideoWriter | None = None
+        self._trail: list[tuple[float, float, str]] = []
+
+    def _start(self, sim: Simulation) -> None:
+        import mujoco
+
+        try:
+            model = sim.world.model
+            model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
+            model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+            self._renderer = mujoco.Renderer(model, self.height, self.width)
+            cam = mujoco.MjvCamera()
+            cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+            cam.lookat[:] = (0.0, 0.0, 0.0)
+            cam.elevation, cam.azimuth = -90.0, 90.0
+            # Orthographic: the free camera's fovy is then the view's height in m.
+            sy = self.scenario.data["arena"]["size_m"][1]
+            cam.orthographic = 1
+            model.vis.global_.fovy = 1.08 * sy
+            cam.distance = 10.0
+            self._camera = cam
+            self.renderer_name = "mujoco"
+        except Exception as err:  # no OpenGL context here: draw the view instead
+            self._renderer = None
+            self.renderer_name = f"opencv (no OpenGL: {type(err).__name__})"
+        self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"),
+                                       VIDEO_FPS, (self.width + PANEL_PX, self.height))
+
+    def _to_px(self, x: float, y: float) -> tuple[int, int]:
+        sx, sy = self.scenario.data["arena"]["size_m"]
+        if self._renderer is not None:  # the render's scale: the arena height fills 1/1.08
+            scale = self.height / (1.08 * sy)
+        else:
+            scale = min(self.width / sx, self.height / sy)
+        return (round(self.width / 2 + x * scale), round(self.height / 2 - y * scale))
+
+    def _drawn_view(self, sim: Simulation, index: int) -> np.ndarray:
+        img = np.full((self.height, self.width, 3), 235, np.uint8)
+        for b in self.scenario.data["arena"]["boxes"]:
+            hx, hy = b["length_m"] / 2, b["width_m"] / 2
+            c, s = math.cos(math.radians(b["yaw_deg"])), math.sin(math.radians(b["yaw_deg"]))
+            corners = [self._to_px(b["x_m"] + c * px - s * py, b["y_m"] + s * px + c * py)
+                       for px, py in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))]
+            cv2.fillPoly(img, [np.array(corners, np.int32)], (150, 150, 150))
+        for o in self.scenario.data["objects"]:
+            colour = (40, 40, 220) if o["kind"].startswith("person") else (0, 140, 255)
+            cv2.circle(img, self._to_px(o["x_m"], o["y_m"]), 6, colour, -1)
+        x, y, _, yaw, _, _ = sim.true_pose(index)
+        tip = self._to_px(x + 0.08 * math.cos(yaw), y + 0.08 * math.sin(yaw))
+        cv2.arrowedLine(img, self._to_px(x, y), tip, (20, 20, 20), 2, tipLength=0.5)
+        return img
+
+    def add(self, sim: Simulation, index: int, explorer: HumanSearch, rec: SearchRecord
+            ) -> None:
+        if self._writer is None:
+            self._start(sim)
+        x, y, *_ = sim.true_pose(index)
+        self._trail.append((x, y, explorer.phase))
+        if self._renderer is not None:
+            self._renderer.update_scene(sim.world.data, camera=self._camera)
+            img = cv2.cvtColor(self._renderer.render(), cv2.COLOR_RGB2BGR)
+        else:
+            img = self._drawn_view(sim, index)
+        for (x0, y0, _), (x1, y1, phase) in zip(self._trail, self._trail[1:], strict=False):
+            cv2.line(img, self._to_px(x0, y0), self._to_px(x1, y1), PHASE_BGR[phase], 2)
+        cv2.circle(img, self._to_px(x, y), 12, PHASE_BGR[explorer.phase], 2)  # the insect
+        panel = np.zeros((self.height, PANEL_PX, 3), np.uint8)  # beside the view: hides nothing
+        cv2.putText(panel, f"t = {sim.time_s:.1f} s", (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6,
+                    (255, 255, 255), 1, cv2.LINE_AA)
+        cv2.putText(panel, explorer.phase, (8, 52), cv2.FONT_HERSHEY_SIMPLEX, 0.8,
+                    PHASE_BGR[explorer.phase], 2, cv2.LINE_AA)
+        if rec.frames:
+            frame = rec.frames[-1]
+            lo, hi = float(frame.min()), float(frame.max())
+            norm = np.uint8(255 * np.clip((frame - lo) / max(hi - lo, 1e-6), 0, 1))
+            inset = cv2.resize(cv2.applyColorMap(norm, cv2.COLORMAP_INFERNO), (160, 160),
+                               interpolation=cv2.INTER_NEAREST)
+            panel[70:230, 8:168] = inset
+            cv2.putText(panel, f"thermal {lo:.0f}-{hi:.0f} C", (8, 250),
+                        cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
+        self._writer.write(np.hstack([img, panel]))
+        self.count += 1
+        self.next_t_s += VIDEO_PERIOD_S
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.release()
+        if self._renderer is not None:
+            self._renderer.close()
+
+
+def bench_search(simulated_s: float = 60.0) -> dict:
+    """Speed of the indoor search (physics, camera, explorer), the first ``simulated_s``
+    seconds: real-time factor on the wall clock and on CPU time (``bench`` entry; target
+    >= 10x)."""
+    from cyborgsim.scenario import loader as scenario_mod
+
+    sc = scenario_mod.load("indoor")
+    sc = dataclasses.replace(sc, data={**sc.data, "duration_s": simulated_s})
+    _, _, rec = simulate(sc)
+    sim_s = rec.rows[-1][0] if rec.rows else 0.0
+    return {"search_indoor_simulated_s": sim_s,
+            "search_indoor_real_time_factor": sim_s / rec.wall_s,
+            "search_indoor_cpu_real_time_factor": sim_s / rec.cpu_s}

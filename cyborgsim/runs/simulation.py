@@ -1,0 +1,149 @@
+"""A scenario brought to life: physics world, sensors, the insects' brains and the backpacks.
+
+Per 10 ms control period, for each insect:
+  [experimenter's hand (world side, optional): may block the insect's way]
+  -> brain (behaviour + stimulation response + motor control) -> CPG input -> physics
+  -> IMU sample -> Observation -> backpack controller -> stimulation command -> brain.
+The backpack sees only the Observation: IMU samples, thermal frames from its camera (at the
+camera's frame rate), and the tracking pose where the scenario enables external tracking.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from controllers.api import Controller, ImuSample, Observation, TrackingPose
+from cyborgsim.body.brain import Behaviour, InsectBrain, SteadyWalk
+from cyborgsim.body.cpg import CpgInput
+from cyborgsim.body.profiles import InsectProfile
+from cyborgsim.scenario.loader import Scenario
+from cyborgsim.schema import checked
+from cyborgsim.sensors.imu import IdealImu, ImuParams, MemsImu
+from cyborgsim.sensors.thermal_camera import ThermalCamera, ThermalCameraConfig
+from cyborgsim.worlds.experimenter import GuidingHand
+from cyborgsim.worlds.physics import PhysicsWorld, quat_to_euler_zyx
+
+SETTLE_S = 0.5  # the insects stand this long before a run's clock starts
+
+
+def make_behaviour(kind: str, profile: InsectProfile, rng: np.random.Generator) -> Behaviour:
+    """The insect's behaviour between stimuli."""
+    if kind == "steady":
+        return SteadyWalk(profile.natural_speed_mps)
+    from cyborgsim.body.natural_walk import NaturalWalk
+
+    return NaturalWalk(profile, rng)
+
+
+@dataclasses.dataclass
+class InsectRig:
+    """Everything attached to one insect."""
+
+    imu: MemsImu | IdealImu
+    brain: InsectBrain | None  # None: constant CPG drive
+    cpg_input: CpgInput  # the constant drive, or the brain's latest output
+    controller: Controller | None
+    tracking: bool
+    camera: ThermalCamera | None = None
+    experimenter: GuidingHand | None = None  # world side: the backpack never sees it
+    observation: Observation | None = None
+    delivered: int = 0
+    frames: list[tuple[float, np.ndarray]] = dataclasses.field(default_factory=list)
+
+
+class Simulation:
+    """Physics world plus, per insect, an IMU, a brain and a backpack controller."""
+
+    def __init__(self, scenario: Scenario, controllers: list[Controller | None],
+                 settle_s: float = SETTLE_S, profiles: list[InsectProfile] | None = None,
+                 experimenters: list[GuidingHand | None] | None = None):
+        """controllers: the built backpack program of each insect, or None
+        (``cyborgsim.runs.backpacks.build_simulation`` builds the scenario's); profiles: the
+        insects' individuals instead of the scenario's (e.g. with calibrated IMU gains);
+        experimenters: per insect, a hand that guides it (cyborgsim.worlds.experimenter) or None."""
+        self.scenario = scenario
+        where = str(scenario.path)
+        imu_cfg = scenario.data["imu"]
+        params = checked(where, "imu.params", lambda: ImuParams.from_dict(imu_cfg["params"]))
+        arena = scenario.build_arena()
+        self.thermal_scene = scenario.build_thermal_world(arena)
+        self.world = PhysicsWorld(arena, scenario.placements())
+        self.world.settle(settle_s)
+        self.profiles = profiles if profiles is not None else scenario.profiles()
+        insects = scenario.data["insects"]
+        seeds = np.random.SeedSequence(scenario.seed).spawn(3 * len(insects))
+        thermal = scenario.data["thermal"]
+        camera_config = checked(where, "thermal.camera",
+                                lambda: ThermalCameraConfig.from_mapping(thermal["camera"]))
+        imu_class = MemsImu if imu_cfg["model"] == "mems" else IdealImu
+        self.rigs: list[InsectRig] = []
+        for i, (cfg, profile) in enumerate(zip(insects, self.profiles, strict=True)):
+            imu = imu_class(params, np.random.default_rng(seeds[3 * i]),
+                            self.world.physics_timestep_s, 1.0 / self.world.control_timestep_s)
+            imu.reset(self.world.imu_true_quat_wxyz(i))
+            brain = None
+            if cfg["drive"] == "insect":
+                rng = np.random.default_rng(seeds[3 * i + 1])
+                brain = InsectBrain(profile, make_behaviour(cfg["behaviour"], profile, rng),
+                                    rng)
+            camera = None
+            if cfg["camera"]:
+                camera = ThermalCamera(self.thermal_scene, f"{cfg['name']}/thermal_camera",
+                                       camera_config, backend=thermal["backend"],
+                                       rng=np.random.default_rng(seeds[3 * i + 2]),
+                                       camera_seed=scenario.seed * 1000 + i)
+            hand = experimenters[i] if experimenters is not None else None
+            if hand is not None and brain is None:
+                raise ValueError(f"insect {i}: a guiding hand needs drive 'insect'")
+            self.rigs.append(InsectRig(imu, brain, CpgInput(**cfg["cpg"]), controllers[i],
+                                       cfg["tracking"], camera, hand))
+
+    @property
+    def time_s(self) -> float:
+        return self.world.time_s
+
+    @property
+    def n_insects(self) -> int:
+        return len(self.rigs)
+
+    def step(self) -> list[ImuSample]:
+        """Advance one control period; return each insect's new IMU sample."""
+        w = self.world
+        dt = w.control_timestep_s
+        for i, rig in enumerate(self.rigs):
+            if rig.brain is not None:
+                body = w.body_state(i)
+                if rig.experimenter is not None:
+                    rig.experimenter.step(body, rig.brain)
+                rig.cpg_input = rig.brain.step(body, dt)
+        w.step([rig.cpg_input for rig in self.rigs])
+        t = w.time_s
+        samples = []
+        for i, rig in enumerate(self.rigs):
+            sample = rig.imu.process_block(t, w.imu_block[i], w.imu_true_quat_wxyz(i))
+            samples.append(sample)
+            tracking = None
+            if rig.tracking:
+                x, y, _ = w.position_m(i)
+                tracking = TrackingPose(float(x), float(y), w.yaw_rad(i))
+            frame = None
+            if rig.camera is not None and rig.camera.is_due(t):
+                # The frame shows the world as it is at its capture time.
+                frame = rig.camera.capture(w.model, w.data, t)
+                rig.frames.append((t, frame))
+            rig.observation = Observation(t, sample, thermal_frame_c=frame,
+                                          thermal_frame_t_s=t if frame is not None else None,
+                                          tracking=tracking, flags=rig.imu.last_flags)
+            if rig.controller is not None:
+                cmd = rig.controller.step(rig.observation)
+                if rig.brain is not None and rig.brain.receive(cmd, t):
+                    rig.delivered += 1
+        return samples
+
+    def true_pose(self, i: int = 0) -> tuple[float, float, float, float, float, float]:
+        """(x, y, z) in m and (yaw, pitch, roll) in rad of insect i's thorax."""
+        x, y, z = self.world.position_m(i)
+        yaw, pitch, roll = quat_to_euler_zyx(self.world.quat_wxyz(i))
+        return x, y, z, yaw, pitch, roll

@@ -1,0 +1,300 @@
+"""Building the physics world and stepping it: the lean MuJoCo loop used by every study.
+
+The world is assembled with dm_control.mjcf (arena + attached insects) and compiled once.
+``PhysicsWorld`` then steps the raw ``mujoco.MjModel``/``MjData`` pair directly: per control
+period (10 ms) it asks each insect's CPG for the joint targets of every physics substep and
+records the IMU site's true specific force and angular velocity at the physics rate, which the
+IMU model filters and decimates. The legs' integrated-velocity actuators take one command per
+control period (the rate that ramps each joint target to the CPG's next value), so no Python
+runs between physics substeps except copying the IMU readings. The composer environment
+(``cyborgsim.worlds.composer``) compiles the same MJCF and sets the same actuator commands, so
+both give
+the same trajectory.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import itertools
+import math
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+
+from cyborgsim.body.cpg import STAND, CpgInput, CpgParams, TripodCpg
+from cyborgsim.body.entity import DEFAULT_BACKPACK_MASS_KG, DEFAULT_FOOT_FRICTION, Cockroach
+from cyborgsim.body.locomotion import BodyState
+from cyborgsim.constants import CONTROL_TIMESTEP_S
+from cyborgsim.worlds.arenas import InsectArena
+from cyborgsim.worlds.thermal.objects import Box as ThermalBox
+
+
+@dataclasses.dataclass(frozen=True)
+class InsectPlacement:
+    """Where an insect starts and how its body is configured (SI units)."""
+
+    name: str = "cockroach"
+    x_m: float = 0.0
+    y_m: float = 0.0
+    yaw_deg: float = 0.0
+    backpack_mass_kg: float = DEFAULT_BACKPACK_MASS_KG
+    foot_friction: float = DEFAULT_FOOT_FRICTION
+
+
+def yaw_quat_wxyz(yaw_rad: float) -> np.ndarray:
+    return np.array([math.cos(yaw_rad / 2), 0.0, 0.0, math.sin(yaw_rad / 2)])
+
+
+def quat_to_euler_zyx(q: np.ndarray) -> tuple[float, float, float]:
+    """(yaw, pitch, roll) in rad of a unit quaternion (w, x, y, z); pitch > 0 is nose down."""
+    w, x, y, z = q
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    return yaw, pitch, roll
+
+
+def attach_insects(arena: InsectArena, placements: list[InsectPlacement]) -> list[Cockroach]:
+    """Create one Cockroach per placement and attach it to the arena with a free joint."""
+    insects = []
+    for p in placements:
+        insect = Cockroach(name=p.name, backpack_mass_kg=p.backpack_mass_kg,
+                           foot_friction=p.foot_friction)
+        arena.add_free_entity(insect)
+        insects.append(insect)
+    return insects
+
+
+def _as_slice(indices: np.ndarray) -> slice:
+    """The slice covering a run of consecutive indices (an insect's actuators are contiguous)."""
+    start = int(indices[0])
+    if not np.array_equal(indices, np.arange(start, start + len(indices))):
+        raise RuntimeError("an insect's actuators must be contiguous in the model")
+    return slice(start, start + len(indices))
+
+
+def free_joint(insect: Cockroach) -> mjcf.Element:
+    """The free joint the arena added to the insect's attachment frame."""
+    return mjcf.get_frame_freejoint(insect.mjcf_model)
+
+
+@dataclasses.dataclass
+class InsectHandles:
+    """Indices of one insect's elements in the compiled model."""
+
+    qpos_adr: int  # start of the free joint's 7 qpos
+    qvel_adr: int
+    joint_qpos_adr: np.ndarray
+    joint_qvel_adr: np.ndarray
+    actuator_ids: np.ndarray
+    act_adr: np.ndarray  # activation (integrated joint target) of each actuator
+    accel_adr: int
+    gyro_adr: int
+    quat_adr: int
+    linacc_adr: int
+    antenna_adr: np.ndarray
+    palp_adr: int
+    touch_adr: np.ndarray
+    root_body_id: int
+    camera_id: int
+
+
+class PhysicsWorld:
+    """Arena plus insects, stepped one control period at a time by a bare MuJoCo loop."""
+
+    def __init__(self, arena: InsectArena, placements: list[InsectPlacement],
+                 cpg_params: CpgParams | None = None,
+                 control_timestep_s: float = CONTROL_TIMESTEP_S):
+        self.arena = arena
+        self.placements = list(placements)
+        self.insects = attach_insects(arena, self.placements)
+        self.physics = mjcf.Physics.from_mjcf_model(arena.mjcf_model)
+        self.model: mujoco.MjModel = self.physics.model.ptr
+        self.data: mujoco.MjData = self.physics.data.ptr
+        self.physics_timestep_s = float(self.model.opt.timestep)
+        self.n_substeps = round(control_timestep_s / self.physics_timestep_s)
+        if not math.isclose(self.n_substeps * self.physics_timestep_s, control_timestep_s):
+            raise ValueError("control timestep must be a multiple of the physics timestep")
+        self.control_timestep_s = control_timestep_s
+        self.handles = [self._handles(insect) for insect in self.insects]
+        self.cpgs = [TripodCpg(insect.leg_geometry, cpg_params) for insect in self.insects]
+        n = len(self.insects)
+        # The IMU-site sensors are contiguous in sensordata (accel 3, gyro 3, quat 4,
+        # linacc 3): one copy per substep records them all.
+        for h in self.handles:
+            if (h.gyro_adr, h.quat_adr, h.linacc_adr) != (h.accel_adr + 3, h.accel_adr + 6,
+                                                         h.accel_adr + 10):
+                raise RuntimeError("IMU sensors must be declared contiguously in the model")
+        self._imu_block = np.zeros((n, self.n_substeps, 13))
+        self.imu_block = self._imu_block[:, :, 0:6]  # accel and gyro side by side
+        self.accel_block = self._imu_block[:, :, 0:3]  # true specific force, IMU frame, m/s^2
+        self.gyro_block = self._imu_block[:, :, 3:6]  # true angular velocity, IMU frame, rad/s
+        # Ground truth for studies: world-frame linear acceleration, m/s^2, with gravity's
+        # reaction (reads +9.81 up at rest, like the specific force; constant, so variances
+        # and spectra are unaffected).
+        self.linacc_block = self._imu_block[:, :, 10:13]
+        # Cached views: the bindings build a new array object on every attribute access.
+        self._ctrl = self.data.ctrl
+        self._act = self.data.act
+        self._sensordata = self.data.sensordata
+        self._leg_views = [(self._ctrl[_as_slice(h.actuator_ids)], self._act[_as_slice(h.act_adr)])
+                           for h in self.handles]
+        self._imu_spans = [(i, h.accel_adr, h.accel_adr + 13) for i, h in enumerate(self.handles)]
+        self.reset()
+
+    def _handles(self, insect: Cockroach) -> InsectHandles:
+        bind = self.physics.bind
+        free = free_joint(insect)
+
+        def adr(sensor: mjcf.Element) -> int:
+            return int(bind(sensor).adr)
+        return InsectHandles(
+            qpos_adr=int(bind(free).qposadr), qvel_adr=int(bind(free).dofadr),
+            joint_qpos_adr=np.array(bind(insect.joints).qposadr),
+            joint_qvel_adr=np.array(bind(insect.joints).dofadr),
+            actuator_ids=np.array(bind(insect.actuators).element_id),
+            act_adr=np.array([self.model.actuator_actadr[i]
+                              for i in bind(insect.actuators).element_id]),
+            accel_adr=adr(insect.accelerometer), gyro_adr=adr(insect.gyro),
+            quat_adr=adr(insect.orientation_sensor),
+            linacc_adr=adr(insect.true_linacc_sensor),
+            antenna_adr=np.array([adr(s) for s in insect.antenna_sensors]),
+            palp_adr=adr(insect.palp_sensor),
+            touch_adr=np.array([adr(s) for s in insect.foot_touch_sensors]),
+            root_body_id=int(bind(insect.root_body).element_id),
+            camera_id=int(bind(insect.thermal_camera).element_id),
+        )
+
+    # ----------------------------------------------------------------- state
+    def reset(self) -> None:
+        """Put every insect at its placement in the home posture, standing still."""
+        mujoco.mj_resetData(self.model, self.data)
+        for insect, placement, h, cpg in zip(self.insects, self.placements, self.handles,
+                                             self.cpgs, strict=True):
+            ground = self.arena.ground_height_m(placement.x_m, placement.y_m)
+            qpos = self.data.qpos
+            qpos[h.qpos_adr:h.qpos_adr + 3] = (placement.x_m, placement.y_m,
+                                               insect.home_height_m + ground)
+            qpos[h.qpos_adr + 3:h.qpos_adr + 7] = yaw_quat_wxyz(math.radians(placement.yaw_deg))
+            cpg.reset()
+            posture = cpg.joint_targets()  # standing posture of the CPG at phase 0
+            qpos[h.joint_qpos_adr] = posture
+            self.data.act[h.act_adr] = posture
+        mujoco.mj_forward(self.model, self.data)
+
+    def settle(self, duration_s: float) -> None:
+        """Let every insect stand for duration_s (it was placed just above the floor and
+        drops onto its feet), then restart the clock at 0."""
+        stand = [STAND] * len(self.insects)
+        for _ in range(round(duration_s / self.control_timestep_s)):
+            self.step(stand)
+        self.data.time = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    def position_m(self, i: int = 0) -> np.ndarray:
+        """Thorax (root body) position in the world, m."""
+        a = self.handles[i].qpos_adr
+        return self.data.qpos[a:a + 3].copy()
+
+    def quat_wxyz(self, i: int = 0) -> np.ndarray:
+        a = self.handles[i].qpos_adr + 3
+        return self.data.qpos[a:a + 4].copy()
+
+    def yaw_rad(self, i: int = 0) -> float:
+        return quat_to_euler_zyx(self.quat_wxyz(i))[0]
+
+    def imu_true_quat_wxyz(self, i: int = 0) -> np.ndarray:
+        a = self.handles[i].quat_adr
+        return self.data.sensordata[a:a + 4].copy()
+
+    def body_state(self, i: int = 0) -> BodyState:
+        """The insect's sense of itself: pose, forward speed, yaw rate, antennae, palp."""
+        h = self.handles[i]
+        qpos, qvel = self.data.qpos, self.data.qvel
+        quat = qpos[h.qpos_adr + 3:h.qpos_adr + 7]
+        yaw, pitch, _ = quat_to_euler_zyx(quat)
+        vx, vy = qvel[h.qvel_adr], qvel[h.qvel_adr + 1]  # world frame
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, quat)
+        omega_world = rot.reshape(3, 3) @ qvel[h.qvel_adr + 3:h.qvel_adr + 6]  # local -> world
+        sensors = self.data.sensordata
+        return BodyState(
+            t_s=float(self.data.time), x_m=float(qpos[h.qpos_adr]),
+            y_m=float(qpos[h.qpos_adr + 1]), yaw_rad=yaw, pitch_rad=pitch,
+            forward_speed_mps=float(vx * math.cos(yaw) + vy * math.sin(yaw)),
+            yaw_rate_radps=float(omega_world[2]),
+            antenna_left_m=float(sensors[h.antenna_adr[0]]),
+            antenna_right_m=float(sensors[h.antenna_adr[1]]),
+            palp_m=float(sensors[h.palp_adr]))
+
+    def step(self, cpg_inputs: list[CpgInput]) -> None:
+        """Advance one control period with each insect's CPG following its input."""
+        m, d = self.model, self.data
+        rate = 1.0 / self.control_timestep_s
+        for cpg, (ctrl, act), cmd in zip(self.cpgs, self._leg_views, cpg_inputs, strict=True):
+            cpg.set_input(cmd)
+            target = cpg.advance(self.control_timestep_s)
+            np.subtract(target, act, out=ctrl)
+            ctrl *= rate
+        sensordata = self._sensordata
+        block = self._imu_block
+        spans = self._imu_spans
+        for k in range(self.n_substeps):
+            mujoco.mj_step(m, d)
+            # Sensors are evaluated inside mj_step for the state it started from.
+            for i, a, b in spans:
+                block[i, k] = sensordata[a:b]
+
+
+@dataclasses.dataclass(frozen=True)
+class Footprint:
+    """The horizontal extent of an insect standing in its home posture, in its body frame
+    (x forward, y left, origin at the thorax, m), and its height above the ground (m)."""
+
+    x_min_m: float
+    x_max_m: float
+    y_min_m: float
+    y_max_m: float
+    height_m: float
+
+    @property
+    def length_m(self) -> float:
+        """The largest horizontal extent (m): the room it needs to turn around."""
+        return math.hypot(max(-self.x_min_m, self.x_max_m), max(-self.y_min_m, self.y_max_m)) * 2
+
+    def box_at(self, x_m: float, y_m: float, yaw_deg: float, ground_m: float = 0.0
+               ) -> ThermalBox:
+        """The footprint placed at (x, y) and turned by yaw, as an upright box in the world."""
+        yaw = math.radians(yaw_deg)
+        cx, cy = (self.x_min_m + self.x_max_m) / 2, (self.y_min_m + self.y_max_m) / 2
+        c, s = math.cos(yaw), math.sin(yaw)
+        return ThermalBox(
+            center_m=(x_m + c * cx - s * cy, y_m + s * cx + c * cy, ground_m + self.height_m / 2),
+            half_size_m=((self.x_max_m - self.x_min_m) / 2, (self.y_max_m - self.y_min_m) / 2,
+                         self.height_m / 2),
+            yaw_rad=yaw)
+
+
+@functools.cache
+def insect_footprint() -> Footprint:
+    """The insect's footprint measured on the compiled model: every geom's bounding box
+    (legs included) in the home posture of ``PhysicsWorld.reset`` at yaw 0."""
+    world = PhysicsWorld(InsectArena(size_m=(1.0, 1.0), wall_height_m=0.0),
+                         [InsectPlacement()])
+    m, d = world.model, world.data
+    root = m.body_rootid[world.handles[0].root_body_id]
+    geoms = [g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == root]
+    signs = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))
+    corners = np.concatenate([
+        d.geom_xpos[g] + (m.geom_aabb[g, :3] + signs * m.geom_aabb[g, 3:])
+        @ d.geom_xmat[g].reshape(3, 3).T for g in geoms])
+    origin = world.position_m(0)
+    lo, hi = corners.min(axis=0) - origin, corners.max(axis=0) - origin
+    return Footprint(float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]),
+                     float(hi[2] - lo[2]))
