@@ -28,8 +28,10 @@ COMMANDS: dict[str, list[str]] = {
 }
 # Keys whose values measure the machine, not the model (wall and CPU time, throughput), or
 # record where a run wrote: left out of the comparison wherever they appear.
-TIMING_KEYS = {"wall_clock_s", "cpu_s", "real_time_factor", "cpu_real_time_factor",
-               "runtime_s", "cluster_start_s", "inference_us", "runner", "workers"}
+# (``calibration_s`` is the oven study's calibration wall time.)
+TIMING_KEYS = {"wall_clock_s", "cpu_s", "cpu_s_per_run", "cpu_s_per_trial", "real_time_factor",
+               "cpu_real_time_factor", "runtime_s", "cluster_start_s", "calibration_s",
+               "inference_us", "runner", "workers"}
 PATH_KEYS = {"scenario_file", "out", "out_dir", "path"}
 
 
