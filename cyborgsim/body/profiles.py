@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-PROFILE_FORMAT = "cyborgsim.body.profiles-profile"
+PROFILE_FORMAT = "cyborgsim.insect-profile"  # a file format tag: never renamed with modules
 PROFILE_VERSION = 1
 BETWEEN_SHARE = 0.5  # share of each population variance that is between individuals
 
