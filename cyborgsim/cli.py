@@ -250,7 +250,7 @@ def _run_scenario(args: argparse.Namespace) -> dict:
 
     scenario = scenario_mod.load(args.name)
     if args.seed is not None:
-        scenario = dataclasses.replace(scenario, data={**scenario.data, "seed": args.seed})
+        scenario = dataclasses.replace(scenario, seed=args.seed)
     from cyborgsim.runs.search_run import is_search, run_search
 
     out = args.out or default_out_dir(f"scenario-{scenario.name}")
@@ -260,8 +260,8 @@ def _run_scenario(args: argparse.Namespace) -> dict:
         print(f"wrote {out}")
         return summary
     if args.video:
-        scenario = dataclasses.replace(scenario, data={
-            **scenario.data, "outputs": {**scenario.data["outputs"], "video": True}})
+        scenario = dataclasses.replace(
+            scenario, outputs=dataclasses.replace(scenario.outputs, video=True))
     summary = run_scenario(scenario, out)
     print(f"wrote {out}")
     return summary

@@ -2,9 +2,10 @@
 code, and leaves nothing behind (or, when stopped by a signal, exactly the recorded output).
 
 Add a row for every new way to get it wrong. A row: id, files to create (name -> text or
-bytes), CLI arguments ("{tmp}" is the test's folder), expected exit code, words the message
-must contain, and, for interruptions, the signals to send (seconds after the run starts
-recording, signal) and whether the output folder is kept (with "interrupted": true).
+bytes; "{tmp}" in a text is the test's folder), CLI arguments ("{tmp}" too), expected exit
+code, words the message must contain, and, for interruptions, the signals to send (seconds
+after the run starts recording, signal) and whether the output folder is kept (with
+"interrupted": true).
 Rows without signals run in-process through ``cyborgsim.cli.main``; rows with signals run the
 CLI in a subprocess.
 """
@@ -61,6 +62,7 @@ SECOND_INSECT = '\n[[insects]]\nname = "b"\nx_m = {x}\ny_m = 0.0\ndrive = "cpg"\
 PERSON = '\n[[objects]]\nkind = "person_lying"\nname = "p"\nx_m = 0.0\ny_m = 0.0\n'
 WAYPOINTS = ('\n[insects.controller]\nkind = "waypoints"\n'
              'waypoints_m = [[0.2, 0.0], [0.6, 0.0]]\n')
+OVEN = '\n[[objects]]\nkind = "oven"\nname = "o"\nx_m = {x}\ny_m = 0.0\n{params}'
 SCEN = ["scenario", "{tmp}/s.toml", "--out", "{tmp}/out"]
 
 
@@ -242,6 +244,34 @@ CASES = [
          ["study", "imu2d", "--insects", "1", "--trials", "1", "--out", "{tmp}/out"], 130,
          ("interrupted",), signals=((0.0, signal.SIGINT),), kept=True,
          after="imu2d: 1/1 insects calibrated"),
+    # issue 26 item 8 (scenario)
+    Case("thermal-object-names-twice",
+         {"s.toml": _with(("size_m = [1.0, 1.0]", "size_m = [3.0, 3.0]"),
+                          extra=OVEN.format(x=1.0, params="") + OVEN.format(x=-1.0, params=""))},
+         SCEN, 2, ("s.toml", "key 'objects[1].name' = 'o'", "already the name of objects[0]",
+                   "allowed: a name no other thermal object has")),
+    Case("insect-names-twice", {"s.toml": _with(extra=SECOND_INSECT.format(x=0.3).replace(
+        'name = "b"', 'name = "a"'))}, SCEN, 2,
+         ("s.toml", "key 'insects[1].name' = 'a'", "already the name of insects[0]")),
+    Case("profile-file-empty",
+         {"s.toml": _with(('drive = "cpg"', 'drive = "cpg"\nprofile_file = "{tmp}/p.json"')),
+          "p.json": "[]\n"}, SCEN, 2,
+         ("s.toml", "key 'insects[0].profile_file'", "holds no profiles")),
+    Case("scenario-is-a-folder", {"sc.toml/keep.txt": "x\n"},
+         ["scenario", "{tmp}/sc.toml", "--out", "{tmp}/out"], 2,
+         ("sc.toml", "is a folder, not a scenario file")),
+    Case("scenario-is-dev-null", {}, ["scenario", "/dev/null", "--out", "{tmp}/out"], 2,
+         ("/dev/null", "not a regular file")),
+    Case("thermal-parameter-boolean",
+         {"s.toml": _with(("size_m = [1.0, 1.0]", "size_m = [3.0, 3.0]"),
+                          extra=OVEN.format(x=1.0, params="params = { surface_c = true }\n"))},
+         SCEN, 2, ("s.toml", "key 'objects[0].params.surface_c' = True", "wrong type",
+                   "allowed: a number")),
+    Case("thermal-parameter-string",
+         {"s.toml": _with(("size_m = [1.0, 1.0]", "size_m = [3.0, 3.0]"),
+                          extra=OVEN.format(x=1.0, params='params = { surface_c = "40" }\n'))},
+         SCEN, 2, ("s.toml", "key 'objects[0].params.surface_c' = '40'", "wrong type",
+                   "allowed: a number")),
 ]
 
 
@@ -295,7 +325,7 @@ def test_bad_input_and_interruptions(case: Case, tmp_path: Path, capsys,
         if isinstance(content, bytes):
             path.write_bytes(content)
         else:
-            path.write_text(content)
+            path.write_text(content.replace("{tmp}", str(tmp_path)))
     args = [a.replace("{tmp}", str(tmp_path)) for a in case.args]
     with OutputLock(tmp_path / "out") if case.lock_held else contextlib.nullcontext():
         before = _tree(tmp_path)

@@ -306,18 +306,17 @@ def test_phase3_switch_at_4_9_percent() -> None:
 
 # ----------------------------------------------------------------------- physics
 def test_oven_imu_scenario_runs_on_physics_with_noisy_sensors() -> None:
-    import copy
+    import dataclasses
 
     from cyborgsim.runs.backpacks import build_simulation
     from cyborgsim.scenario import loader as scenario_mod
-    from cyborgsim.scenario.loader import Scenario
 
     base = scenario_mod.load("oven-imu")
-    data = copy.deepcopy(base.data)
-    data["duration_s"] = 12.0
-    data["insects"][0]["yaw_deg"] = 90.0  # facing the oven
-    data["insects"][0]["controller"]["imu_gain"] = 0.06
-    sim = build_simulation(Scenario(base.path, data))
+    insect = base.insects[0]
+    insect = dataclasses.replace(
+        insect, placement=dataclasses.replace(insect.placement, yaw_deg=90.0),  # facing the oven
+        controller=dataclasses.replace(insect.controller, imu_gain=0.06))
+    sim = build_simulation(dataclasses.replace(base, duration_s=12.0, insects=(insect,)))
     rig = sim.rigs[0]
     for _ in range(1200):
         sim.step()

@@ -72,8 +72,8 @@ def test_missing_file_and_unknown_name(tmp_path: Path) -> None:
 
 def test_load_by_name_fills_defaults() -> None:
     s = scenario.load("walk")
-    assert s.name == "walk" and s.data["arena"]["boxes"] == []
-    assert s.data["insects"][0]["foot_friction"] == 1.0
+    assert s.name == "walk" and s.arena.boxes == ()
+    assert s.insects[0].placement.foot_friction == 1.0
 
 
 def test_invalid_toml_is_a_scenario_error(tmp_path: Path) -> None:

@@ -26,6 +26,7 @@ from hypothesis import strategies as st
 from cyborgsim import cli
 from cyborgsim.runs.backpacks import build_simulation
 from cyborgsim.scenario import loader as scenario
+from cyborgsim.scenario.spec import SCHEMA
 from cyborgsim.schema import Field, ScenarioError, Section
 from cyborgsim.sensors.thermal_camera import CAMERA_SECTION
 from cyborgsim.worlds.thermal.objects import THERMAL_OBJECT_KINDS
@@ -75,7 +76,7 @@ def _fields(section: Section, prefix: tuple) -> list[tuple[tuple, Field]]:
     return out
 
 
-FIELDS = [f for f in _fields(scenario.SCHEMA, ()) if f[0][0] != "objects"] + \
+FIELDS = [f for f in _fields(SCHEMA, ()) if f[0][0] != "objects"] + \
     [(("thermal", "camera", name), spec) for name, spec in CAMERA_SECTION.fields.items()]
 
 scalars = st.one_of(

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from pathlib import Path
@@ -13,15 +12,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from controllers.thermal_nav import ImuNavigator, TrackingNavigator
-from controllers.waypoints import WaypointFollower
 from cyborgsim.analysis.thermal_mosaic import render_thermal_mosaic
 from cyborgsim.body.profiles import save_profiles
-from cyborgsim.runs.backpacks import build_simulation
+from cyborgsim.runs.backpacks import build_simulation, program
 from cyborgsim.runs.interrupts import signals_deferred
 from cyborgsim.runs.outputs import staged_output, write_csv, write_json
 from cyborgsim.runs.simulation import Simulation
-from cyborgsim.scenario.loader import Scenario
+from cyborgsim.scenario.spec import Scenario
 
 TRAJECTORY_COLUMNS = (
     "t_s", "x_m", "y_m", "z_m", "yaw_rad", "pitch_rad", "roll_rad",
@@ -69,9 +66,9 @@ def _write_outputs(scenario: Scenario, sim: Simulation, rows: list[np.ndarray], 
                    interrupted: bool, wall_s: float, flags: int, staging: Path) -> dict:
     """Write the trajectories, summary, profiles, thermal frames and plot of a run."""
     insects = []
-    for i, placement in enumerate(scenario.placements()):
+    for i, insect in enumerate(scenario.insects):
         table = rows[i][:recorded + 1]
-        name = placement.name
+        name = insect.name
         write_csv(staging / f"trajectory_{name}.csv" if sim.n_insects > 1
                   else staging / "trajectory.csv", TRAJECTORY_COLUMNS, table)
         rig = sim.rigs[i]
@@ -80,17 +77,7 @@ def _write_outputs(scenario: Scenario, sim: Simulation, rows: list[np.ndarray], 
             entry["stimuli_delivered"] = rig.delivered
             entry["stimuli_rejected"] = [f"{t:.2f} s: {m}" for t, m in
                                          rig.brain.responder.log]
-        if isinstance(rig.controller, WaypointFollower):
-            entry["waypoints_m"] = rig.controller.waypoints_m
-            entry["waypoints_reached"] = rig.controller.index
-            entry["arrival_times_s"] = rig.controller.arrival_times_s
-            entry["steering"] = rig.controller.steering.describe()
-        if isinstance(rig.controller, TrackingNavigator | ImuNavigator):
-            nav = rig.controller
-            entry["navigation"] = {**dataclasses.asdict(nav.status),
-                                   "steering": nav.steering.describe(),
-                                   "destinations": getattr(nav, "destinations", []),
-                                   "events": nav.events}
+        entry.update(program(insect).report(rig.controller))
         insects.append(entry)
     summary = {
         "scenario": scenario.name,
@@ -111,37 +98,23 @@ def _write_outputs(scenario: Scenario, sim: Simulation, rows: list[np.ndarray], 
     for i, rig in enumerate(sim.rigs):
         if not rig.frames:
             continue
-        suffix = f"_{scenario.placements()[i].name}" if sim.n_insects > 1 else ""
+        suffix = f"_{scenario.insects[i].name}" if sim.n_insects > 1 else ""
         times = [t for t, _ in rig.frames]
         frames = np.stack([f for _, f in rig.frames])
         np.savez_compressed(staging / f"thermal_frames{suffix}.npz", frames_c=frames,
                             times_s=np.array(times))
         summary["insects"][i]["thermal_frames"] = len(times)
         summary["insects"][i]["thermal_backend"] = rig.camera.backend_name
-        if scenario.data["outputs"]["video"]:
+        if scenario.outputs.video:
             render_thermal_mosaic(list(frames), times, staging,
                                   stem=f"thermal_view{suffix}")
     write_json(staging / "summary.json", summary)
-    if scenario.data["outputs"]["plot"]:
+    if scenario.outputs.plot:
+        programs = [program(insect) for insect in scenario.insects]
         plot_paths(staging / "path.png", scenario, [r[:recorded + 1] for r in rows],
-                   [_destinations(r.controller) for r in sim.rigs],
-                   [_frames(r.controller) for r in sim.rigs])
+                   [p.destinations(r.controller) for p, r in zip(programs, sim.rigs, strict=True)],
+                   [p.frames(r.controller) for p, r in zip(programs, sim.rigs, strict=True)])
     return summary
-
-
-def _destinations(controller: object) -> list[tuple[float, float]]:
-    """The points a controller steered to: waypoints, or a thermal navigator's
-    destinations."""
-    if isinstance(controller, WaypointFollower):
-        return controller.waypoints_m
-    return [(d["x_m"], d["y_m"]) for d in getattr(controller, "destinations", [])]
-
-
-def _frames(controller: object) -> list[tuple[float, bool]]:
-    """(capture time, sighted) of the frames a thermal navigator took."""
-    if isinstance(controller, TrackingNavigator | ImuNavigator):
-        return [(f.t_s, f.sighted) for f in controller.frames]
-    return []
 
 
 def _path_metrics(table: np.ndarray) -> dict:
@@ -165,19 +138,19 @@ def plot_paths(path: Path, scenario: Scenario, tables: list[np.ndarray],
                frames: list[list[tuple[float, bool]]] | None = None) -> None:
     """Top view of the arena with each insect's path, its destinations (10 cm arrival
     circles) and where it took thermal frames (filled: the source was sighted)."""
-    sx, sy = scenario.data["arena"]["size_m"]
+    sx, sy = scenario.arena.size_m
     fig, ax = plt.subplots(figsize=(6, 6 * sy / sx if sx >= sy else 6))
     ax.add_patch(plt.Rectangle((-sx / 2, -sy / 2), sx, sy, fill=False, lw=1.5, color="0.3"))
-    for o in scenario.data["objects"]:
-        ax.plot(o["x_m"], o["y_m"], "^", color="tab:red", ms=8)
-        ax.annotate(o["name"], (o["x_m"], o["y_m"]), fontsize=7, xytext=(4, 4),
+    for o in scenario.thermal.objects:
+        ax.plot(o.x_m, o.y_m, "^", color="tab:red", ms=8)
+        ax.annotate(o.name, (o.x_m, o.y_m), fontsize=7, xytext=(4, 4),
                     textcoords="offset points")
-    for b in scenario.data["arena"]["boxes"]:
-        ax.add_patch(plt.Rectangle((b["x_m"] - b["length_m"] / 2, b["y_m"] - b["width_m"] / 2),
-                                   b["length_m"], b["width_m"], color="0.6"))
-    for i, (placement, table, points) in enumerate(zip(scenario.placements(), tables, waypoints,
-                                                       strict=True)):
-        line, = ax.plot(table[:, 1], table[:, 2], lw=1.2, label=placement.name, zorder=3)
+    for b in scenario.arena.boxes:
+        ax.add_patch(plt.Rectangle((b.x_m - b.length_m / 2, b.y_m - b.width_m / 2),
+                                   b.length_m, b.width_m, color="0.6"))
+    for i, (insect, table, points) in enumerate(zip(scenario.insects, tables, waypoints,
+                                                    strict=True)):
+        line, = ax.plot(table[:, 1], table[:, 2], lw=1.2, label=insect.name, zorder=3)
         for k, (x, y) in enumerate(points):
             ax.add_patch(plt.Circle((x, y), 0.1, fill=False, ls="--", color=line.get_color()))
             ax.annotate(str(k + 1), (x, y), ha="center", va="center", fontsize=8)

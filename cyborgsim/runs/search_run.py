@@ -51,7 +51,7 @@ from cyborgsim.runs.backpacks import build_simulation
 from cyborgsim.runs.interrupts import signals_deferred
 from cyborgsim.runs.outputs import staged_output, write_csv, write_json
 from cyborgsim.runs.simulation import Simulation
-from cyborgsim.scenario.loader import Scenario
+from cyborgsim.scenario.spec import Scenario, SearchSpec
 from cyborgsim.schema import ScenarioError
 
 PHASE_COLOURS = {PHASE1: "tab:blue", PHASE2: "tab:orange", PHASE3_CHECK: "tab:red",
@@ -71,14 +71,14 @@ PANEL_PX = 176  # the side panel: time, phase, the latest thermal frame
 
 def search_insect(scenario: Scenario) -> int:
     """Index of the (first) insect with the search controller; ScenarioError if none."""
-    for i, insect in enumerate(scenario.data["insects"]):
-        if insect["controller"]["kind"] == "search":
+    for i, insect in enumerate(scenario.insects):
+        if isinstance(insect.controller, SearchSpec):
             return i
     raise ScenarioError(f"{scenario.path}: no insect has controller kind 'search'")
 
 
 def is_search(scenario: Scenario) -> bool:
-    return any(i["controller"]["kind"] == "search" for i in scenario.data["insects"])
+    return any(isinstance(i.controller, SearchSpec) for i in scenario.insects)
 
 
 class TruthLabeler:
@@ -204,9 +204,9 @@ def simulate(scenario: Scenario, progress: bool = False, video: VideoWriter | No
 
 def person_position(scenario: Scenario) -> tuple[float, float] | None:
     """True (x, y) of the scenario's person (the first object of a person kind), m."""
-    for o in scenario.data["objects"]:
-        if o["kind"].startswith("person"):
-            return (o["x_m"], o["y_m"])
+    for o in scenario.thermal.objects:
+        if o.kind.startswith("person"):
+            return (o.x_m, o.y_m)
     return None
 
 
@@ -329,20 +329,20 @@ def plot_map(path: Path, scenario: Scenario, rec: SearchRecord, explorer: HumanS
              summary: dict) -> None:
     """Top view: trajectory coloured by phase, walls/buildings, heat sources, detections and
     the victim report."""
-    sx, sy = scenario.data["arena"]["size_m"]
+    sx, sy = scenario.arena.size_m
     fig, ax = plt.subplots(figsize=(6.5, 6.5 * max(sy / sx, 0.6)))
     ax.add_patch(plt.Rectangle((-sx / 2, -sy / 2), sx, sy, fill=False, lw=1.5, color="0.3"))
-    for b in scenario.data["arena"]["boxes"]:
-        ax.add_patch(plt.Rectangle((b["x_m"] - b["length_m"] / 2, b["y_m"] - b["width_m"] / 2),
-                                   b["length_m"], b["width_m"], angle=b["yaw_deg"],
+    for b in scenario.arena.boxes:
+        ax.add_patch(plt.Rectangle((b.x_m - b.length_m / 2, b.y_m - b.width_m / 2),
+                                   b.length_m, b.width_m, angle=b.yaw_deg,
                                    rotation_point="center", color="0.7"))
     markers = {"person": ("*", "tab:red", 16), "warm_air_patch": ("o", "gold", 10),
                "ceiling_lamp": ("P", "orange", 10), "ac_unit": ("s", "brown", 9)}
-    for o in scenario.data["objects"]:
-        kind = "person" if o["kind"].startswith("person") else o["kind"]
+    for o in scenario.thermal.objects:
+        kind = "person" if o.kind.startswith("person") else o.kind
         m, c, s = markers.get(kind, ("^", "purple", 9))
-        ax.plot(o["x_m"], o["y_m"], m, color=c, ms=s, mec="k", mew=0.5)
-        ax.annotate(o["name"], (o["x_m"], o["y_m"]), fontsize=7, xytext=(5, 4),
+        ax.plot(o.x_m, o.y_m, m, color=c, ms=s, mec="k", mew=0.5)
+        ax.annotate(o.name, (o.x_m, o.y_m), fontsize=7, xytext=(5, 4),
                     textcoords="offset points")
     table = np.array(rec.rows) if rec.rows else np.zeros((0, len(SEARCH_COLUMNS)))
     for code, phase in enumerate(PHASES):
@@ -392,7 +392,7 @@ class VideoWriter:
 
     def __init__(self, path: Path, scenario: Scenario, width: int = 480):
         self.path, self.scenario = path, scenario
-        sx, sy = scenario.data["arena"]["size_m"]
+        sx, sy = scenario.arena.size_m
         self.width = width - width % 2
         self.height = round(self.width * sy / sx) // 2 * 2
         self.next_t_s = 0.0
@@ -416,7 +416,7 @@ class VideoWriter:
             cam.lookat[:] = (0.0, 0.0, 0.0)
             cam.elevation, cam.azimuth = -90.0, 90.0
             # Orthographic: the free camera's fovy is then the view's height in m.
-            sy = self.scenario.data["arena"]["size_m"][1]
+            sy = self.scenario.arena.size_m[1]
             cam.orthographic = 1
             model.vis.global_.fovy = 1.08 * sy
             cam.distance = 10.0
@@ -429,7 +429,7 @@ class VideoWriter:
                                        VIDEO_FPS, (self.width + PANEL_PX, self.height))
 
     def _to_px(self, x: float, y: float) -> tuple[int, int]:
-        sx, sy = self.scenario.data["arena"]["size_m"]
+        sx, sy = self.scenario.arena.size_m
         if self._renderer is not None:  # the render's scale: the arena height fills 1/1.08
             scale = self.height / (1.08 * sy)
         else:
@@ -438,15 +438,15 @@ class VideoWriter:
 
     def _drawn_view(self, sim: Simulation, index: int) -> np.ndarray:
         img = np.full((self.height, self.width, 3), 235, np.uint8)
-        for b in self.scenario.data["arena"]["boxes"]:
-            hx, hy = b["length_m"] / 2, b["width_m"] / 2
-            c, s = math.cos(math.radians(b["yaw_deg"])), math.sin(math.radians(b["yaw_deg"]))
-            corners = [self._to_px(b["x_m"] + c * px - s * py, b["y_m"] + s * px + c * py)
+        for b in self.scenario.arena.boxes:
+            hx, hy = b.length_m / 2, b.width_m / 2
+            c, s = math.cos(math.radians(b.yaw_deg)), math.sin(math.radians(b.yaw_deg))
+            corners = [self._to_px(b.x_m + c * px - s * py, b.y_m + s * px + c * py)
                        for px, py in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))]
             cv2.fillPoly(img, [np.array(corners, np.int32)], (150, 150, 150))
-        for o in self.scenario.data["objects"]:
-            colour = (40, 40, 220) if o["kind"].startswith("person") else (0, 140, 255)
-            cv2.circle(img, self._to_px(o["x_m"], o["y_m"]), 6, colour, -1)
+        for o in self.scenario.thermal.objects:
+            colour = (40, 40, 220) if o.kind.startswith("person") else (0, 140, 255)
+            cv2.circle(img, self._to_px(o.x_m, o.y_m), 6, colour, -1)
         x, y, _, yaw, _, _ = sim.true_pose(index)
         tip = self._to_px(x + 0.08 * math.cos(yaw), y + 0.08 * math.sin(yaw))
         cv2.arrowedLine(img, self._to_px(x, y), tip, (20, 20, 20), 2, tipLength=0.5)
@@ -498,7 +498,7 @@ def bench_search(simulated_s: float = 60.0) -> dict:
     from cyborgsim.scenario import loader as scenario_mod
 
     sc = scenario_mod.load("indoor")
-    sc = dataclasses.replace(sc, data={**sc.data, "duration_s": simulated_s})
+    sc = dataclasses.replace(sc, duration_s=simulated_s)
     _, _, rec = simulate(sc)
     sim_s = rec.rows[-1][0] if rec.rows else 0.0
     return {"search_indoor_simulated_s": sim_s,

@@ -18,10 +18,10 @@ from controllers.api import Controller, ImuSample, Observation, TrackingPose
 from cyborgsim.body.brain import Behaviour, InsectBrain, SteadyWalk
 from cyborgsim.body.cpg import CpgInput
 from cyborgsim.body.profiles import InsectProfile
-from cyborgsim.scenario.loader import Scenario
-from cyborgsim.schema import checked
-from cyborgsim.sensors.imu import IdealImu, ImuParams, MemsImu
-from cyborgsim.sensors.thermal_camera import ThermalCamera, ThermalCameraConfig
+from cyborgsim.scenario.loader import build_thermal_world
+from cyborgsim.scenario.spec import Scenario
+from cyborgsim.sensors.imu import IdealImu, MemsImu
+from cyborgsim.sensors.thermal_camera import ThermalCamera
 from cyborgsim.worlds.experimenter import GuidingHand
 from cyborgsim.worlds.physics import PhysicsWorld, quat_to_euler_zyx
 
@@ -64,41 +64,37 @@ class Simulation:
         insects' individuals instead of the scenario's (e.g. with calibrated IMU gains);
         experimenters: per insect, a hand that guides it (cyborgsim.worlds.experimenter) or None."""
         self.scenario = scenario
-        where = str(scenario.path)
-        imu_cfg = scenario.data["imu"]
-        params = checked(where, "imu.params", lambda: ImuParams.from_dict(imu_cfg["params"]))
         arena = scenario.build_arena()
-        self.thermal_scene = scenario.build_thermal_world(arena)
+        self.thermal_scene = build_thermal_world(scenario, arena)
         self.world = PhysicsWorld(arena, scenario.placements())
         self.world.settle(settle_s)
         self.profiles = profiles if profiles is not None else scenario.profiles()
-        insects = scenario.data["insects"]
+        insects = scenario.insects
         seeds = np.random.SeedSequence(scenario.seed).spawn(3 * len(insects))
-        thermal = scenario.data["thermal"]
-        camera_config = checked(where, "thermal.camera",
-                                lambda: ThermalCameraConfig.from_mapping(thermal["camera"]))
-        imu_class = MemsImu if imu_cfg["model"] == "mems" else IdealImu
+        thermal = scenario.thermal
         self.rigs: list[InsectRig] = []
-        for i, (cfg, profile) in enumerate(zip(insects, self.profiles, strict=True)):
-            imu = imu_class(params, np.random.default_rng(seeds[3 * i]),
+        for i, (insect, profile) in enumerate(zip(insects, self.profiles, strict=True)):
+            sensors = insect.sensors
+            imu_class = MemsImu if sensors.imu.model == "mems" else IdealImu
+            imu = imu_class(sensors.imu.params, np.random.default_rng(seeds[3 * i]),
                             self.world.physics_timestep_s, 1.0 / self.world.control_timestep_s)
             imu.reset(self.world.imu_true_quat_wxyz(i))
             brain = None
-            if cfg["drive"] == "insect":
+            if insect.drive == "insect":
                 rng = np.random.default_rng(seeds[3 * i + 1])
-                brain = InsectBrain(profile, make_behaviour(cfg["behaviour"], profile, rng),
+                brain = InsectBrain(profile, make_behaviour(insect.behaviour, profile, rng),
                                     rng)
             camera = None
-            if cfg["camera"]:
-                camera = ThermalCamera(self.thermal_scene, f"{cfg['name']}/thermal_camera",
-                                       camera_config, backend=thermal["backend"],
+            if sensors.camera:
+                camera = ThermalCamera(self.thermal_scene, f"{insect.name}/thermal_camera",
+                                       thermal.camera, backend=thermal.backend,
                                        rng=np.random.default_rng(seeds[3 * i + 2]),
                                        camera_seed=scenario.seed * 1000 + i)
             hand = experimenters[i] if experimenters is not None else None
             if hand is not None and brain is None:
                 raise ValueError(f"insect {i}: a guiding hand needs drive 'insect'")
-            self.rigs.append(InsectRig(imu, brain, CpgInput(**cfg["cpg"]), controllers[i],
-                                       cfg["tracking"], camera, hand))
+            self.rigs.append(InsectRig(imu, brain, insect.cpg, controllers[i],
+                                       sensors.tracking, camera, hand))
 
     @property
     def time_s(self) -> float:

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from cyborgsim.constants import CONTROL_TIMESTEP_S
+from cyborgsim.scenario.spec import Scenario, WaypointsSpec
 from cyborgsim.schema import ScenarioError
 from cyborgsim.worlds.arenas import Ramp
 from cyborgsim.worlds.physics import Footprint, insect_footprint
@@ -40,67 +40,61 @@ def _ground_m(ramp: Ramp | None, x_m: float, y_m: float) -> float:
     return run * math.tan(theta) if 0.0 <= run <= ramp.length_m * math.cos(theta) else 0.0
 
 
-def _ramp_of(arena: dict[str, Any]) -> Ramp | None:
-    r = arena["ramp"]
-    return Ramp(**r) if r["length_m"] > 0 else None
-
-
-def insect_boxes(data: dict[str, Any]) -> list[Box]:
+def insect_boxes(scenario: Scenario) -> list[Box]:
     """Each insect's footprint box in the world at its placement (m)."""
     footprint = insect_footprint()
-    ramp = _ramp_of(data["arena"])
-    return [footprint.box_at(i["x_m"], i["y_m"], i["yaw_deg"], _ground_m(ramp, i["x_m"], i["y_m"]))
-            for i in data["insects"]]
+    ramp = scenario.arena.ramp
+    return [footprint.box_at(p.x_m, p.y_m, p.yaw_deg, _ground_m(ramp, p.x_m, p.y_m))
+            for p in scenario.placements()]
 
 
-def check_placements(path: Path, data: dict[str, Any]) -> None:
+def check_placements(path: Path, scenario: Scenario) -> None:
     """Duration, arena size, boxes, waypoints and insects (against the arena, its walls,
     boxes, the ramp and each other); raise ScenarioError on the first problem."""
-    if data["duration_s"] < CONTROL_TIMESTEP_S:
-        raise ScenarioError(f"{path}: key 'duration_s' = {data['duration_s']!r} is shorter than "
+    if scenario.duration_s < CONTROL_TIMESTEP_S:
+        raise ScenarioError(f"{path}: key 'duration_s' = {scenario.duration_s!r} is shorter than "
                             f"one control step; allowed: >= {CONTROL_TIMESTEP_S} s")
     footprint = insect_footprint()
-    arena = data["arena"]
-    sx, sy = arena["size_m"]
+    arena = scenario.arena
+    sx, sy = arena.size_m
     half = (sx / 2, sy / 2)
     need = footprint.length_m + 2 * CLEARANCE_M
     if min(sx, sy) < need:
-        raise ScenarioError(f"{path}: key 'arena.size_m' = {arena['size_m']!r} is smaller than "
+        raise ScenarioError(f"{path}: key 'arena.size_m' = {list(arena.size_m)!r} is smaller than "
                             f"the insect (footprint {_cm(footprint)}, {100 * need:.1f} cm to "
                             f"turn around); allowed: both sides >= {need:.3f} m")
-    for k, b in enumerate(arena["boxes"]):
-        box = Box((b["x_m"], b["y_m"], b["height_m"] / 2),
-                  (b["length_m"] / 2, b["width_m"] / 2, b["height_m"] / 2),
-                  math.radians(b["yaw_deg"]))
+    for k, b in enumerate(arena.boxes):
+        box = Box((b.x_m, b.y_m, b.height_m / 2), (b.length_m / 2, b.width_m / 2, b.height_m / 2),
+                  math.radians(b.yaw_deg))
         corners = box.corners_xy()
         if np.any(np.abs(corners) > np.asarray(half) + 1e-9):
             raise ScenarioError(f"{path}: key 'arena.boxes[{k}]' reaches outside the arena; "
                                 f"allowed: the whole box within |x| <= {half[0]}, "
                                 f"|y| <= {half[1]} m")
-    for i, insect in enumerate(data["insects"]):
-        points = insect["controller"]["waypoints_m"] if \
-            insect["controller"]["kind"] == "waypoints" else []
+    for i, insect in enumerate(scenario.insects):
+        points = insect.controller.waypoints_m if isinstance(insect.controller, WaypointsSpec) \
+            else ()
         for k, (x, y) in enumerate(points):
             if abs(x) >= half[0] or abs(y) >= half[1]:
                 raise ScenarioError(f"{path}: key 'insects[{i}].controller.waypoints_m[{k}]' = "
                                     f"[{x}, {y}] is outside the arena; allowed: |x| < {half[0]}, "
                                     f"|y| < {half[1]} m")
-    ramp = _ramp_of(arena)
-    boxes = insect_boxes(data)
+    ramp = arena.ramp
+    boxes = insect_boxes(scenario)
     inner = (half[0] - CLEARANCE_M, half[1] - CLEARANCE_M)
-    for i, (insect, box) in enumerate(zip(data["insects"], boxes, strict=True)):
-        key = f"{path}: key 'insects[{i}].x_m/y_m' = ({insect['x_m']}, {insect['y_m']})"
+    for i, (p, box) in enumerate(zip(scenario.placements(), boxes, strict=True)):
+        key = f"{path}: key 'insects[{i}].x_m/y_m' = ({p.x_m}, {p.y_m})"
         corners = box.corners_xy()
         reach = np.abs(corners).max(axis=0)
         if reach[0] > inner[0] or reach[1] > inner[1]:
             raise ScenarioError(f"{key}: the insect's footprint ({_cm(footprint)} at yaw "
-                                f"{insect['yaw_deg']} deg) touches or crosses a wall; allowed: "
+                                f"{p.yaw_deg} deg) touches or crosses a wall; allowed: "
                                 f"the footprint within |x| <= {inner[0]:.3f}, |y| <= "
                                 f"{inner[1]:.3f} m ({1000 * CLEARANCE_M:.0f} mm from the walls)")
-        for k, b in enumerate(arena["boxes"]):
-            obstacle = Box((b["x_m"], b["y_m"], b["height_m"] / 2),
-                           (b["length_m"] / 2 + CLEARANCE_M, b["width_m"] / 2 + CLEARANCE_M,
-                            b["height_m"] / 2), math.radians(b["yaw_deg"]))
+        for k, b in enumerate(arena.boxes):
+            obstacle = Box((b.x_m, b.y_m, b.height_m / 2),
+                           (b.length_m / 2 + CLEARANCE_M, b.width_m / 2 + CLEARANCE_M,
+                            b.height_m / 2), math.radians(b.yaw_deg))
             if box_overlap_m(box, obstacle) > 0:
                 raise ScenarioError(f"{key}: the insect's footprint ({_cm(footprint)}) overlaps "
                                     f"arena.boxes[{k}]; allowed: at least "
@@ -129,14 +123,15 @@ def _check_ramp(key: str, corners: np.ndarray, ramp: Ramp) -> None:
                             f"{y_hi:.3f}], x <= {x_top:.3f} m) or fully off the ramp")
 
 
-def check_thermal_clearance(path: Path, data: dict[str, Any],
+def check_thermal_clearance(path: Path, scenario: Scenario,
                             objects: list[ThermalObject]) -> None:
     """No insect starts inside or under a solid thermal object (its bounding box)."""
-    for i, box in enumerate(insect_boxes(data)):
+    placements = scenario.placements()
+    for i, box in enumerate(insect_boxes(scenario)):
         for k, obj in enumerate(objects):
             if obj.solid and box_overlap_m(box, obj.bounds) > 0:
                 raise ScenarioError(
-                    f"{path}: key 'insects[{i}].x_m/y_m' = ({data['insects'][i]['x_m']}, "
-                    f"{data['insects'][i]['y_m']}): the insect's footprint overlaps the solid "
+                    f"{path}: key 'insects[{i}].x_m/y_m' = ({placements[i].x_m}, "
+                    f"{placements[i].y_m}): the insect's footprint overlaps the solid "
                     f"thermal object objects[{k}] ({obj.name!r}, {obj.kind}); allowed: clear "
                     f"of every solid object's bounding box")

@@ -50,8 +50,8 @@ from cyborgsim.body.profiles import InsectProfile, cohort, save_profiles
 from cyborgsim.runs.interrupts import signals_deferred
 from cyborgsim.runs.outputs import report_progress, write_json
 from cyborgsim.runs.simulation import Simulation
-from cyborgsim.scenario.loader import SCHEMA, Scenario
-from cyborgsim.schema import validate
+from cyborgsim.scenario.loader import from_dict
+from cyborgsim.scenario.spec import Scenario
 from cyborgsim.worlds.experimenter import GuidingHand, HandParams
 
 ESTIMATORS = ("plain", "improved", "double_integration")
@@ -62,7 +62,7 @@ RAMP = {"x_start_m": -1.5, "y_center_m": 0.0, "length_m": 4.0, "width_m": 1.2,
 
 
 def _scenario(name: str, data: dict[str, Any]) -> Scenario:
-    return Scenario(Path(f"<study {name}>"), validate(f"study {name}", data, SCHEMA))
+    return from_dict(data, Path(f"<study {name}>"))
 
 
 def _obstacles(seed: int, n: int = 14) -> list[dict]:

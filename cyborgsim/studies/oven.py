@@ -43,8 +43,7 @@ from cyborgsim.body.profiles import InsectProfile, cohort, save_profiles
 from cyborgsim.runs.backpacks import IMU_GAIN_KEY, calibrate_imu_gain
 from cyborgsim.runs.outputs import write_json
 from cyborgsim.runs.simulation import Simulation
-from cyborgsim.scenario.loader import SCHEMA, Scenario
-from cyborgsim.schema import validate
+from cyborgsim.scenario.loader import from_dict
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 VARIANTS = ("tracking", "imu")
@@ -107,7 +106,7 @@ def oven_trial(params: dict) -> dict:
     profile = InsectProfile.from_dict(params["profile"])
     data = oven_scenario(variant, params["start_yaw_deg"], params["seed"], params["oven_c"],
                          params["duration_s"], mode)
-    scenario = Scenario(Path(f"<oven {variant}>"), validate("oven study", data, SCHEMA))
+    scenario = from_dict(data, Path(f"<oven {variant}>"))
     nav = _navigator(variant, profile.imu_gains.get(IMU_GAIN_KEY), mode)
     sim = Simulation(scenario, controllers=[nav], profiles=[profile])
     dt = sim.world.control_timestep_s

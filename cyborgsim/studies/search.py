@@ -39,7 +39,7 @@ def search_trial(params: dict) -> dict:
     from cyborgsim.runs.search_run import simulate, summarize
 
     sc = scenario_mod.load(params["scenario"])
-    sc = dataclasses.replace(sc, data={**sc.data, "seed": params["seed"]})
+    sc = dataclasses.replace(sc, seed=params["seed"])
     sim, explorer, rec = simulate(sc)
     summary = summarize(sc, sim, explorer, rec)
     table = np.array(rec.rows)
@@ -153,12 +153,12 @@ def _plot(out_dir: Path, sc, runs: list[dict], limit: float) -> None:
     fig.savefig(out_dir / "victim_error.png", dpi=120)
     plt.close(fig)
 
-    sx, sy = sc.data["arena"]["size_m"]
+    sx, sy = sc.arena.size_m
     fig, ax = plt.subplots(figsize=(6, 6 * max(sy / sx, 0.6)))
     ax.add_patch(plt.Rectangle((-sx / 2, -sy / 2), sx, sy, fill=False, color="0.3"))
-    for b in sc.data["arena"]["boxes"]:
-        ax.add_patch(plt.Rectangle((b["x_m"] - b["length_m"] / 2, b["y_m"] - b["width_m"] / 2),
-                                   b["length_m"], b["width_m"], color="0.75"))
+    for b in sc.arena.boxes:
+        ax.add_patch(plt.Rectangle((b.x_m - b.length_m / 2, b.y_m - b.width_m / 2),
+                                   b.length_m, b.width_m, color="0.75"))
     for r in runs:
         xy = np.array(r["path_xy_m"])
         if len(xy):
@@ -167,9 +167,9 @@ def _plot(out_dir: Path, sc, runs: list[dict], limit: float) -> None:
         if r["found"] and r["victim_report"]["position_m"] is not None:
             ax.plot(*r["victim_report"]["position_m"], "D", ms=4, color="tab:green", mec="k",
                     mew=0.3)
-    for o in sc.data["objects"]:
-        ax.plot(o["x_m"], o["y_m"], "*" if o["kind"].startswith("person") else "^",
-                color="tab:red" if o["kind"].startswith("person") else "orange", ms=10,
+    for o in sc.thermal.objects:
+        ax.plot(o.x_m, o.y_m, "*" if o.kind.startswith("person") else "^",
+                color="tab:red" if o.kind.startswith("person") else "orange", ms=10,
                 mec="k", mew=0.5)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")

@@ -9,7 +9,7 @@ and the learned latency and turn rate. Trials run on the shared study runner.
 
 from __future__ import annotations
 
-import copy
+import dataclasses
 import time
 from pathlib import Path
 
@@ -19,7 +19,6 @@ from controllers.navigation import MODES
 from cyborgsim.runs.backpacks import build_simulation
 from cyborgsim.runs.outputs import write_json
 from cyborgsim.scenario import loader as scenario_mod
-from cyborgsim.scenario.loader import Scenario
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 SCENARIO = "waypoints"
@@ -29,14 +28,16 @@ def steering_trial(params: dict) -> dict:
     """One insect, one seed, one mode on the waypoints scenario."""
     cpu0 = time.process_time()
     base = scenario_mod.load(params["scenario"])
-    data = copy.deepcopy(base.data)
-    data["seed"] = params["seed"]
-    insect = data["insects"][0]
-    insect["profile"] = params["insect"]
-    insect["controller"]["mode"] = params["mode"]
-    sim = build_simulation(Scenario(base.path, data))
+    insect = base.insects[0]
+    spec = insect.controller
+    insect = dataclasses.replace(
+        insect, profile=dataclasses.replace(insect.profile, index=params["insect"]),
+        controller=dataclasses.replace(spec, navigator=dataclasses.replace(
+            spec.navigator, mode=params["mode"])))
+    scenario = dataclasses.replace(base, seed=params["seed"], insects=(insect, *base.insects[1:]))
+    sim = build_simulation(scenario)
     follower = sim.rigs[0].controller
-    n = round(data["duration_s"] / sim.world.control_timestep_s)
+    n = round(scenario.duration_s / sim.world.control_timestep_s)
     xy = [sim.true_pose(0)[:2]]
     for k in range(1, n + 1):
         sim.step()
