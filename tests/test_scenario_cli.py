@@ -76,6 +76,24 @@ def test_load_by_name_fills_defaults() -> None:
     assert s.insects[0].placement.foot_friction == 1.0
 
 
+def test_every_controller_kind_has_one_backpack_program() -> None:
+    from cyborgsim.runs.backpacks import PROGRAMS
+    from cyborgsim.scenario.spec import CONTROLLER_SPECS, SCHEMA
+
+    kinds = SCHEMA.fields["insects"].fields["controller"].fields["kind"].choices
+    assert tuple(CONTROLLER_SPECS) == kinds == tuple(PROGRAMS)
+    assert all(PROGRAMS[k].spec is CONTROLLER_SPECS[k] for k in kinds)
+
+
+def test_a_studys_table_gets_the_files_checks() -> None:
+    table = {"insects": [{"camera": True, "controller": {"kind": "oven_tracking"}}]}
+    with pytest.raises(ScenarioError, match=r"<study>: key 'insects\[0\].tracking'"):
+        scenario.from_dict(table, Path("<study>"))
+    table["insects"][0]["tracking"] = True
+    s = scenario.from_dict(table, Path("<study>"))
+    assert s.name == "<study>" and s.insects[0].controller.step_m == 1.5
+
+
 def test_invalid_toml_is_a_scenario_error(tmp_path: Path) -> None:
     bad = tmp_path / "broken.toml"
     bad.write_text("name = \n")

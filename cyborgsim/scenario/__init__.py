@@ -1,4 +1,6 @@
-"""Scenarios: the TOML schema and loading (``loader``) and the placement checks (``placement``).
+"""Scenarios: the schema and the typed scenario (``spec``), loading and checking a file or a
+study's table (``loader``) and the placement checks (``placement``).
 
-May import: ``sensors``, ``worlds``, ``body`` and below.
+May import: ``sensors``, ``worlds``, ``body`` and below, and the backpack's parameter types
+(``controllers``).
 """

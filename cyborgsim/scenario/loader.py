@@ -134,9 +134,8 @@ def from_dict(raw: Mapping[str, Any], path: Path) -> Scenario:
                                 f"name of insects[{names.index(name)}]; allowed: a name no "
                                 f"other insect has")
     _check_objects(path, data["objects"])
-    validate_camera_table(where, data["thermal"]["camera"], "thermal.camera.")
-    camera = checked(where, "thermal.camera",
-                     lambda: ThermalCameraConfig.from_mapping(data["thermal"]["camera"]))
+    camera_fields = validate_camera_table(where, data["thermal"]["camera"], "thermal.camera.")
+    camera = checked(where, "thermal.camera", lambda: ThermalCameraConfig(**camera_fields))
     imu = checked(where, "imu.params", lambda: ImuParams.from_dict(data["imu"]["params"]))
     scenario = scenario_from_table(path, data, camera, imu)
     check_placements(path, scenario)
