@@ -3,7 +3,8 @@
 scenario insect; what a scenario run reports of it), and the simulation that runs them.
 
 The simulation itself takes built controllers; this module (above it) knows the program kinds.
-A new kind is its spec dataclass plus one ``BackpackProgram`` in ``PROGRAMS``.
+A new kind is its spec dataclass (a ``ControllerSpec`` subclass: registered by being defined)
+plus one ``BackpackProgram`` in ``PROGRAMS``.
 """
 
 from __future__ import annotations

@@ -34,8 +34,12 @@ from cyborgsim.worlds.arenas import (
 from cyborgsim.worlds.physics import InsectPlacement
 from cyborgsim.worlds.thermal.objects import THERMAL_OBJECT_KINDS
 
-
 # ------------------------------------------------------------------ controllers (the backpack)
+# Every controller kind's spec class by kind, in the order they are defined (the schema's
+# choices); a subclass of ControllerSpec is registered here by being defined.
+CONTROLLER_SPECS: dict[str, type[ControllerSpec]] = {}
+
+
 @dataclasses.dataclass(frozen=True)
 class ControllerSpec:
     """The settings of one backpack program, from ``[insects.controller]``. ``kind`` names it
@@ -45,6 +49,10 @@ class ControllerSpec:
     kind: ClassVar[str]
     needs_tracking: ClassVar[bool] = False
     needs_camera: ClassVar[bool] = False
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        CONTROLLER_SPECS[cls.kind] = cls
 
     @classmethod
     def from_table(cls, table: Mapping[str, Any]) -> ControllerSpec:
@@ -130,10 +138,6 @@ class SearchSpec(ControllerSpec):
     @classmethod
     def from_table(cls, table: Mapping[str, Any]) -> SearchSpec:
         return cls(_navigator(table), table["environment"], table["imu_gain"])
-
-
-CONTROLLER_SPECS: dict[str, type[ControllerSpec]] = {
-    c.kind: c for c in (NoController, WaypointsSpec, OvenTrackingSpec, OvenImuSpec, SearchSpec)}
 
 
 # ------------------------------------------------------------------------------- the schema
