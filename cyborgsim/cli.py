@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib
 import json
 import sys
 import tempfile
 import textwrap
-from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
 
@@ -17,71 +15,16 @@ from cyborgsim.constants import SCENARIO_DIR
 from cyborgsim.runs import interrupts
 from cyborgsim.runs.outputs import default_out_dir, resumable_output, staged_output, write_json
 from cyborgsim.schema import ScenarioError, one_line
+from cyborgsim.studies.record import SEED_MAX, Option, Study, number
+from cyborgsim.studies.registry import STUDIES
+from cyborgsim.studies.runner import RunnerConfig
 
-SEED_MAX = 2**31 - 1  # as a scenario's seed and cohort_seed
-BLOB_MIN_FRAMES = 5  # one frame per bearing (studies.blob.BEARINGS_DEG): the study's floor
-
-# Each study: its description for --help and the options it takes, with their defaults.
-# An option given to a study that does not take it is refused.
-STUDIES: dict[str, tuple[str, dict[str, object]]] = {
-    "gait": ("walks at 3-9 steps/s: speed, body-vibration variance and its frequency "
-             "(deterministic: no seed)", {}),
-    "response": ("stimulated linear/angular and natural speeds of the cohort against SPEC "
-                 "section 6", {"seed": 0, "insects": 4, "trials": 20}),
-    "natural": ("natural-walk state machine parameters recovered from simulated walks",
-                {"seed": 0, "minutes": 30.0, "insects": 4, "workers": None, "scheduler": None}),
-    "wallbox": ("natural walks in a 1 m x 1 m walled box: real-time factor, time along walls",
-                {"seed": 0, "minutes": 10.0, "insects": 5, "workers": None, "scheduler": None}),
-    "blob": ("blob-detection accuracy and thermal information vs distance, seated and standing "
-             "person, distance to the toes and to the body",
-             {"seed": 0, "frames": 200}),
-    "imu2d": ("IMU-only localization error on a flat 8 m x 12 m arena (natural: free walking, "
-              "no stimulation, as in the source; stimulated: random stimulation bursts)",
-              {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0,
-               "protocol": "natural", "before": None}),
-    "imu3d": ("IMU-only localization error with a 7.9 deg slope (guided: natural walking kept "
-              "on the path by the experimenter's hand, as in the source; stimulated: steered "
-              "through the waypoints by stimulation)",
-              {"seed": 0, "insects": 3, "trials": 3, "duration": 300.0,
-               "protocol": "guided", "before": None}),
-    "oven": ("SPEC 3 oven experiment: thermal-source navigation with tracking (variant A) or "
-             "the IMU (variant B)",
-             {"seed": 0, "insects": 3, "trials": None, "variant": "tracking",
-              "mode": "predictive", "oven_c": 36.0, "workers": None, "scheduler": None}),
-    "steering": ("plain vs predictive SPEC 5 steering on the waypoints course",
-                 {"seed": 0, "insects": 3, "trials": 3, "workers": None, "scheduler": None}),
-    "classifier": ("the shipped human classifier on held-out scenes (other seeds) and on a "
-                   "shifted domain, by distance band", {"seed": 0, "scenes": 2000}),
-    "fidelity": ("the same controllers, insects and seeds in the physics and the kinematic "
-                 "world (sliding along walls, and with the physics' wall pins): speed, turn "
-                 "rate, stops, coverage, wall share, arrival time",
-                 {"seed": 0, "insects": 3, "trials": 2, "minutes": 10.0, "workers": None,
-                  "scheduler": None}),
-    "strategies": ("SPEC 7: natural walk and the four Phase I strategies in a 20 m x 20 m "
-                   "arena (kinematic world), coverage and search time",
-                   {"seed": 0, "trials": 30, "hours": 24.0, "wall_pin_probability": 0.0,
-                    "workers": None, "scheduler": None}),
-    "search": ("SPEC 9 human search (three-phase explorer), one trial per seed: success, time to "
-               "find, false alarms, victim error, warm-air patches",
-               {"seed": 0, "trials": 20, "scenario": "indoor", "workers": None,
-                "scheduler": None}),
-    "imu-explore": ("SPEC 8: IMU-steered Levy exploration on the physics, true vs believed "
-                    "coverage of 600 cells", {"seed": 0, "insects": 3, "trials": 3,
-                                              "minutes": 10.0, "workers": None,
-                                              "scheduler": None}),
-}
-STUDY_OPTIONS = ("seed", "insects", "trials", "duration", "minutes", "workers", "scheduler",
-                 "frames", "variant", "mode", "oven_c", "scenes", "hours", "scenario",
-                 "wall_pin_probability", "protocol", "before")
-# The --protocol values each study that takes it accepts (its default first).
-PROTOCOLS = {"imu2d": ("natural", "stimulated"), "imu3d": ("guided", "stimulated")}
-# Studies whose trials run on cyborgsim.studies.runner: --workers, --scheduler, resumable --out.
-RUNNER_STUDIES = ("natural", "wallbox", "oven", "steering", "fidelity", "strategies",
-                  "imu-explore", "search")
-
-
-_DEFAULT_TEXT = {"workers": "one per core", "scheduler": "embedded cluster",
-                 "trials": "10 tracking / 3 imu per insect"}
+_RUNNER_OPTIONS = (
+    Option("workers", None, "worker processes of the embedded Dask cluster (default: one per "
+           "CPU core)", number(int, 1, 1024), default_text="one per core"),
+    Option("scheduler", None, "run the trials on the existing Dask cluster whose scheduler is "
+           "at ADDRESS (e.g. tcp://host:8786)", default_text="embedded cluster",
+           metavar="ADDRESS"))
 
 
 class _Parser(argparse.ArgumentParser):
@@ -91,24 +34,36 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def _number(kind: type, low: float, high: float, exclusive_low: bool = False
-            ) -> Callable[[str], int | float]:
-    """An argparse type: ``kind`` (int or float) in [low, high] (low excluded if asked)."""
-    noun = "an integer" if kind is int else "a number"
-    shown = (lambda v: str(int(v))) if kind is int else (lambda v: f"{v:g}")
-    allowed = f"{noun} {'>' if exclusive_low else '>='} {shown(low)} and <= {shown(high)}"
+def _options(study: Study) -> tuple[Option, ...]:
+    """The options ``study`` takes: its own, and the runner's if it runs on the runner."""
+    return study.options + (_RUNNER_OPTIONS if study.on_runner else ())
 
-    def parse(text: str) -> int | float:
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not {noun}; allowed: {allowed}"
-                                             ) from None
-        if not (value > low if exclusive_low else value >= low) or not value <= high:
-            raise argparse.ArgumentTypeError(f"{text!r} is out of range; allowed: {allowed}")
-        return value
-    parse.__name__ = noun
-    return parse
+
+def _flags() -> dict[str, tuple[Option, list[str]]]:
+    """Every study option by name (first seen), with the studies that take it, in order."""
+    flags: dict[str, tuple[Option, list[str]]] = {}
+    for study in STUDIES.values():
+        for o in _options(study):
+            flags.setdefault(o.name, (o, []))[1].append(study.name)
+    return flags
+
+
+def _shared_choices(name: str) -> tuple[str, ...] | None:
+    """A flag's choices for argparse, if every study that takes it allows the same ones
+    (otherwise each study checks its own: ``_study_options``)."""
+    allowed = {o.choices for s in STUDIES.values() for o in _options(s) if o.name == name}
+    return allowed.pop() if len(allowed) == 1 else None
+
+
+def _flag_help(name: str, takers: list[str]) -> str:
+    """A flag's help: each taker's help, after the studies that take it unless all do."""
+    helps: dict[str, list[str]] = {}
+    for study in takers:
+        helps.setdefault(next(o for o in _options(STUDIES[study]) if o.name == name).help,
+                         []).append(study)
+    if len(helps) == 1 and set(takers) >= {s.name for s in STUDIES.values() if _options(s)}:
+        return next(iter(helps))
+    return "; ".join(f"{', '.join(studies)}: {text}" for text, studies in helps.items())
 
 
 def _scenario_names() -> list[str]:
@@ -131,17 +86,17 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("name", help="scenario name (" + ", ".join(_scenario_names()) +
                    ") or a path to a .toml file")
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
-    p.add_argument("--seed", type=_number(int, 0, SEED_MAX),
+    p.add_argument("--seed", type=number(int, 0, SEED_MAX),
                    help="override the scenario's `seed` (sensor noise and behaviour streams; "
                         "the animals come from each insect's `cohort_seed`)")
     p.add_argument("--video", action="store_true",
                    help="search scenarios: an overhead MP4 with the thermal frame and phase "
                         "inset; others: the thermal frames' MP4")
-    lines = [textwrap.fill(f"{name:9s} {text}; options: " + (", ".join(
-        f"--{k.replace('_', '-')} {_DEFAULT_TEXT.get(k, v) if v is None else v}"
-        for k, v in opts.items()) or "none"),
+    lines = [textwrap.fill(f"{study.name:9s} {study.help}; options: " + (", ".join(
+        f"{o.flag} {o.default_text if o.default is None else o.default}"
+        for o in _options(study)) or "none"),
         width=96, initial_indent="  ", subsequent_indent=" " * 12)
-        for name, (text, opts) in STUDIES.items()]
+        for study in STUDIES.values()]
     p = sub.add_parser(
         "study", help="run a study protocol and write summary.json and plots",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -155,53 +110,18 @@ def _parser() -> argparse.ArgumentParser:
                    help="one of " + ", ".join(STUDIES))
     p.add_argument("--out", type=Path,
                    help="output folder (default: a new one under runs/); for " +
-                        ", ".join(RUNNER_STUDIES) + " an interrupted run keeps its finished "
-                        "trials in OUT.partial, and the same command with the same --out "
-                        "resumes there")
-    p.add_argument("--seed", type=_number(int, 0, SEED_MAX),
-                   help="cohort and random-stream seed (default 0)")
-    p.add_argument("--insects", type=_number(int, 1, 1000), help="insects (cohort size)")
-    p.add_argument("--trials", type=_number(int, 1, 10000),
-                   help="response: trials per stimulus kind and insect; imu2d/imu3d: trials "
-                        "per insect; fidelity: seeds per insect and behaviour")
-    p.add_argument("--duration", type=_number(float, 1.0, 86400.0),
-                   help="imu2d/imu3d: longest trial, s")
-    p.add_argument("--minutes", type=_number(float, 0.0, 1440.0, exclusive_low=True),
-                   help="natural, wallbox, fidelity, imu-explore: simulated minutes per "
-                        "insect or trial")
-    p.add_argument("--workers", type=_number(int, 1, 1024),
-                   help=", ".join(RUNNER_STUDIES) + ": worker processes of the embedded Dask "
-                        "cluster (default: one per CPU core)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help=", ".join(RUNNER_STUDIES) + ": run the trials on the existing Dask "
-                        "cluster whose scheduler is at ADDRESS (e.g. tcp://host:8786)")
-    p.add_argument("--frames", type=_number(int, BLOB_MIN_FRAMES, 100000),
-                   help="blob: noisy frames per distance")
-    p.add_argument("--hours", type=_number(float, 0.0, 240.0, exclusive_low=True),
-                   help="strategies: simulated hours per trial")
-    p.add_argument("--wall-pin-probability", type=_number(float, 0.0, 1.0),
-                   help="strategies: the kinematic world's wall pins, per stimulated wall "
-                        "contact (default 0: the body slides; study fidelity measures the "
-                        "hexapod's)")
-    p.add_argument("--scenario", help="search: the search scenario (indoor, outdoor or a .toml)")
-    p.add_argument("--scenes", type=_number(int, 10, 1000000),
-                   help="classifier: held-out scenes (the shifted domain gets half as many)")
-    p.add_argument("--variant", choices=("tracking", "imu", "both"),
-                   help="oven: navigation variant (both: same insects and seeds, side by side)")
-    p.add_argument("--mode", choices=("plain", "predictive"), help="oven: steering rule")
-    p.add_argument("--protocol", metavar="NAME",
-                   help="imu2d: natural or stimulated; imu3d: guided or stimulated")
-    p.add_argument("--before", type=Path, metavar="DIR",
-                   help="imu2d/imu3d: an earlier run's output folder; its regimes, speed-"
-                        "variance windows and spectrum are set beside this run's")
-    p.add_argument("--oven-c", type=_number(float, 28.0, 50.0),
-                   help="oven: oven surface temperature, C (SPEC 3: 28-50)")
+                        ", ".join(s.name for s in STUDIES.values() if s.on_runner) +
+                        " an interrupted run keeps its finished trials in OUT.partial, and "
+                        "the same command with the same --out resumes there")
+    for name, (o, takers) in _flags().items():
+        p.add_argument(o.flag, type=o.parse, metavar=o.metavar, choices=_shared_choices(name),
+                       help=_flag_help(name, takers))
     p = sub.add_parser("train", help="train an on-board model (classifier: the human check)")
     p.add_argument("name", choices=("classifier",))
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
-    p.add_argument("--seed", type=_number(int, 0, SEED_MAX), default=1,
+    p.add_argument("--seed", type=number(int, 0, SEED_MAX), default=1,
                    help="training data seed (default 1)")
-    p.add_argument("--scenes", type=_number(int, 10, 1000000), default=5000,
+    p.add_argument("--scenes", type=number(int, 10, 1000000), default=5000,
                    help="training scenes, 2 frames each (default 5000)")
     p.add_argument("--install", action="store_true",
                    help="also copy the model and manifest into controllers/data (shipped)")
@@ -227,21 +147,21 @@ def _check_out(out: Path) -> None:
                             f"folder)") from None
 
 
-def _study_options(args: argparse.Namespace) -> dict[str, object]:
+def _study_options(study: Study, args: argparse.Namespace) -> dict[str, object]:
     """The study's options: its defaults, overridden by those given; others are refused."""
-    _, defaults = STUDIES[args.name]
-    given = {k: getattr(args, k) for k in STUDY_OPTIONS if getattr(args, k) is not None}
-    refused = sorted(set(given) - set(defaults))
+    options = _options(study)
+    given = {k: getattr(args, k) for k in _flags() if getattr(args, k) is not None}
+    refused = sorted(set(given) - {o.name for o in options})
     if refused:
-        takes = ", ".join(f"--{k.replace('_', '-')}" for k in defaults) or \
-            "no options besides --out"
-        raise ScenarioError(f"study {args.name} does not take --{refused[0].replace('_', '-')}; "
+        takes = ", ".join(o.flag for o in options) or "no options besides --out"
+        raise ScenarioError(f"study {study.name} does not take --{refused[0].replace('_', '-')}; "
                             f"it takes: {takes}")
-    protocol = given.get("protocol")
-    if protocol is not None and protocol not in PROTOCOLS[args.name]:
-        raise ScenarioError(f"--protocol {protocol!r} is not a protocol of study {args.name}; "
-                            f"allowed: {', '.join(PROTOCOLS[args.name])}")
-    return {**defaults, **given}
+    for o in options:
+        value = given.get(o.name)
+        if value is not None and o.choices is not None and value not in o.choices:
+            raise ScenarioError(f"{o.flag} {value!r} is not a {o.name} of study {study.name}; "
+                                f"allowed: {', '.join(o.choices)}")
+    return {**{o.name: o.default for o in options}, **given}
 
 
 def _run_scenario(args: argparse.Namespace) -> dict:
@@ -268,84 +188,38 @@ def _run_scenario(args: argparse.Namespace) -> dict:
 
 
 def _run_study(args: argparse.Namespace) -> dict:
-    o = _study_options(args)
+    study = STUDIES[args.name]
+    o = _study_options(study, args)
     out = args.out or default_out_dir(f"study-{args.name}")
     _check_out(out)
-    if args.name in RUNNER_STUDIES:
-        return _run_runner_study(args, out, o)
-    # Import the study before its output folder exists (a Ctrl-C while importing leaves none).
-    study = importlib.import_module("cyborgsim.studies." + (
-        "imu" if args.name in ("imu2d", "imu3d") else args.name))
-    before = None
-    if o.get("before") is not None:  # read (and refuse) it before anything is written
-        try:
-            before = study.load_earlier_run(o["before"], args.name[-2:])
-        except ValueError as err:
-            raise ScenarioError(str(err)) from None
-    with staged_output(out) as staging:
-        if args.name == "gait":
-            from cyborgsim.studies.gait import run_gait_study
-
-            summary = run_gait_study(staging)
-        elif args.name == "response":
-            from cyborgsim.studies.response import run_response_study
-
-            summary = run_response_study(staging, o["insects"], o["trials"], o["seed"])
-        elif args.name in ("imu2d", "imu3d"):
-            from cyborgsim.studies import imu
-
-            run = imu.run_imu2d_study if args.name == "imu2d" else imu.run_imu3d_study
-            summary = run(staging, o["insects"], o["trials"], o["seed"], o["duration"],
-                          o["protocol"], before)
-        elif args.name == "classifier":
-            from cyborgsim.studies.classifier import run_classifier_study
-
-            summary = run_classifier_study(staging, seed=o["seed"], n_scenes=o["scenes"])
-        else:
-            from cyborgsim.studies.blob import run_blob_study
-
-            summary = run_blob_study(staging, frames_per_distance=o["frames"], seed=o["seed"])
+    runner = None
+    if study.on_runner:
+        if o["workers"] is not None and o["scheduler"] is not None:
+            raise ScenarioError("--workers applies to the embedded cluster only; the cluster at "
+                                "--scheduler has the workers it was started with")
+        runner = RunnerConfig(workers=o["workers"], scheduler=o["scheduler"])
+    if study.check is not None:  # before anything is written or any cluster starts
+        o = study.check(o)
+    try:
+        if study.on_runner:
+            return _run_runner_study(study, out, o, runner)
+        with staged_output(out) as staging:
+            summary = study.run(staging, o, None)
+    except study.bad_input as err:
+        raise ScenarioError(f"study {study.name}: {err}") from None
     print(f"wrote {out}")
     return summary
 
 
-def _run_runner_study(args: argparse.Namespace, out: Path, o: dict[str, object]) -> dict:
+def _run_runner_study(study: Study, out: Path, o: dict[str, object], runner: RunnerConfig
+                      ) -> dict:
     """A study on the runner: its trial files survive an interruption in ``out``.partial, and
     the same command with the same ``--out`` resumes there
     (cyborgsim.runs.outputs.resumable_output)."""
-    from cyborgsim.studies.runner import RunnerConfig
-
-    if o["workers"] is not None and o["scheduler"] is not None:
-        raise ScenarioError("--workers applies to the embedded cluster only; the cluster at "
-                            "--scheduler has the workers it was started with")
-    runner = RunnerConfig(workers=o["workers"], scheduler=o["scheduler"])
-    with resumable_output(out, f"study {args.name}") as stage:
+    with resumable_output(out, f"study {study.name}") as stage:
         if stage.resumed:
             print(f"resuming in {stage.path}", file=sys.stderr)
-        if args.name == "natural":
-            from cyborgsim.studies.natural import run_natural_study
-
-            summary = run_natural_study(stage.path, minutes=o["minutes"], seed=o["seed"],
-                                        insects=o["insects"], runner=runner)
-        elif args.name == "oven":
-            from cyborgsim.studies.oven import run_oven_study
-
-            summary = run_oven_study(stage.path, o["variant"], o["insects"], o["trials"],
-                                     o["seed"], o["oven_c"], o["mode"], runner)
-        elif args.name == "steering":
-            from cyborgsim.studies.steering import run_steering_study
-
-            summary = run_steering_study(stage.path, o["insects"], o["trials"], o["seed"],
-                                         runner)
-        elif args.name in ("fidelity", "strategies", "imu-explore", "search"):
-            summary = _run_exploration_study(args.name, stage.path, o, runner)
-        else:
-            from cyborgsim.studies.natural import run_wall_check
-
-            summary = run_wall_check(stage.path / "trials", o["minutes"], o["seed"],
-                                     o["insects"], runner)
-            with interrupts.signals_deferred():
-                write_json(stage.path / "summary.json", summary)
+        summary = study.run(stage.path, o, runner)
         stage.finished = not summary.get("interrupted")
     if stage.finished:
         print(f"wrote {out}")
@@ -362,31 +236,6 @@ def _run_train(args: argparse.Namespace) -> dict:
                                    install=args.install)
     print(f"wrote {out}")
     return summary
-
-
-def _run_exploration_study(name: str, staging: Path, o: dict, runner) -> dict:
-    """The exploration and search studies; a bad parameter is a one-line error (exit 2)."""
-    try:
-        if name == "search":
-            from cyborgsim.studies.search import run_search_study
-
-            return run_search_study(staging, o["scenario"], o["trials"], o["seed"], runner)
-        if name == "strategies":
-            from cyborgsim.studies.strategies import run_strategy_study
-
-            return run_strategy_study(staging, o["trials"], o["hours"], o["seed"], runner,
-                                      wall_pin_probability=o["wall_pin_probability"])
-        if name == "fidelity":
-            from cyborgsim.studies.fidelity import run_fidelity_study
-
-            return run_fidelity_study(staging, o["minutes"], o["insects"], seeds=o["trials"],
-                                      seed=o["seed"], config=runner)
-        from cyborgsim.studies.imu_explore import run_imu_explore_study
-
-        return run_imu_explore_study(staging, o["insects"], o["trials"], o["minutes"],
-                                     o["seed"], runner)
-    except ValueError as err:
-        raise ScenarioError(f"study {name}: {err}") from None
 
 
 def _run_bench(args: argparse.Namespace) -> dict:

@@ -11,6 +11,7 @@ CLI in a subprocess.
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import dataclasses
 import json
@@ -27,6 +28,7 @@ import pytest
 from cyborgsim import cli
 from cyborgsim.constants import REPO_ROOT
 from cyborgsim.runs.outputs import OutputLock
+from cyborgsim.studies import blob
 from cyborgsim.studies.blob import BEARINGS_DEG
 
 # A short walk (5 control steps); rows edit it.
@@ -242,6 +244,14 @@ CASES = [
          ["study", "imu2d", "--insects", "1", "--trials", "1", "--out", "{tmp}/out"], 130,
          ("interrupted",), signals=((0.0, signal.SIGINT),), kept=True,
          after="imu2d: 1/1 insects calibrated"),
+    # issue 26 item 7 (studies)
+    Case("natural-minutes-too-short", {},
+         ["study", "natural", "--minutes", "1e-9", "--out", "{tmp}/out"], 2,
+         ("study natural: --minutes 1e-09 is too short", ">= 0.0167")),
+    Case("search-scenario-not-a-search", {},
+         ["study", "search", "--scenario", "walk", "--out", "{tmp}/out"], 2,
+         ("study search: --scenario walk is not a search scenario",
+          "no insect has controller kind 'search'")),
 ]
 
 
@@ -329,7 +339,10 @@ def restore_signals() -> None:
 
 
 def test_cli_frame_floor_is_the_blob_studys() -> None:
-    assert len(BEARINGS_DEG) == cli.BLOB_MIN_FRAMES
+    parse = blob.STUDY.option("frames").parse
+    assert parse(str(len(BEARINGS_DEG))) == len(BEARINGS_DEG)
+    with pytest.raises(argparse.ArgumentTypeError):
+        parse(str(len(BEARINGS_DEG) - 1))
 
 
 def test_second_signal_while_writing_is_deferred_and_the_output_complete(

@@ -37,6 +37,7 @@ from cyborgsim.runs.interrupts import signals_deferred
 from cyborgsim.runs.outputs import report_progress
 from cyborgsim.sensors.camera_rig import add_camera_rig, set_rig_pose
 from cyborgsim.sensors.thermal_camera import ThermalCamera, ThermalCameraConfig
+from cyborgsim.studies.record import Option, Study, number, seed_option
 from cyborgsim.worlds.thermal.objects import add_thermal_object
 from cyborgsim.worlds.thermal.scene import ThermalScene
 
@@ -270,3 +271,11 @@ def _write(out_dir: Path, rows: list[dict], examples: dict[str, list],
     for c in cameras:
         c.close()
     return summary
+
+
+STUDY = Study(
+    "blob", "blob-detection accuracy and thermal information vs distance, seated and standing "
+    "person, distance to the toes and to the body",
+    (seed_option(), Option("frames", 200, "noisy frames per distance",
+                           number(int, len(BEARINGS_DEG), 100000))),
+    lambda out, o, runner: run_blob_study(out, frames_per_distance=o["frames"], seed=o["seed"]))

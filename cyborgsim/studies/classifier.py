@@ -34,6 +34,7 @@ from controllers.classifier import (
     read_manifest,
 )
 from cyborgsim.schema import ScenarioError
+from cyborgsim.studies.record import Option, Study, number, seed_option
 from cyborgsim.training.human_classifier import (
     DISTANCE_BANDS_M,
     band_accuracy,
@@ -275,3 +276,11 @@ def bench_classifier(n_scenes: int = 20, repeats: int = 20, seed: int = 5000) ->
     return {"classifier_inference_us": float(np.median(times) * 1e6),
             "classifier_inference_p95_us": float(np.percentile(times, 95) * 1e6),
             "classifier_model_bytes": DEFAULT_MODEL_PATH.stat().st_size}
+
+
+STUDY = Study(
+    "classifier", "the shipped human classifier on held-out scenes (other seeds) and on a "
+    "shifted domain, by distance band",
+    (seed_option(), Option("scenes", 2000, "held-out scenes (the shifted domain gets half as "
+                           "many)", number(int, 10, 1000000))),
+    lambda out, o, runner: run_classifier_study(out, seed=o["seed"], n_scenes=o["scenes"]))

@@ -48,6 +48,13 @@ from controllers.exploration import Explorer
 from cyborgsim.analysis import coverage
 from cyborgsim.body.profiles import LAB_COHORT_SIZE
 from cyborgsim.runs.outputs import write_json
+from cyborgsim.studies.record import (
+    Study,
+    insects_option,
+    minutes_option,
+    seed_option,
+    trials_option,
+)
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 from cyborgsim.studies.strategies import BEHAVIOURS, check_behaviour, run_episode
 from cyborgsim.worlds.kinematic import (
@@ -305,3 +312,14 @@ def _plot(out_dir: Path, jobs: list[Trial], res: dict, behaviours: tuple[str, ..
     fig.tight_layout()
     fig.savefig(out_dir / "distributions.png", dpi=110)
     plt.close(fig)
+
+
+STUDY = Study(
+    "fidelity", "the same controllers, insects and seeds in the physics and the kinematic "
+    "world (sliding along walls, and with the physics' wall pins): speed, turn rate, stops, "
+    "coverage, wall share, arrival time",
+    (seed_option(), insects_option(3), trials_option(2, "seeds per insect and behaviour"),
+     minutes_option(10.0)),
+    lambda out, o, runner: run_fidelity_study(out, o["minutes"], o["insects"], seeds=o["trials"],
+                                              seed=o["seed"], config=runner),
+    on_runner=True, bad_input=(ValueError,))

@@ -45,6 +45,7 @@ from cyborgsim.body.cpg import CpgInput
 from cyborgsim.body.locomotion import MotorControl, MotorGoal
 from cyborgsim.runs.interrupts import signals_deferred
 from cyborgsim.runs.outputs import report_progress, write_json
+from cyborgsim.studies.record import Study
 from cyborgsim.worlds.arenas import InsectArena
 from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld
 
@@ -292,3 +293,7 @@ def _plot(out_dir: Path, runs: list[GaitRun]) -> None:
     fig.tight_layout()
     fig.savefig(out_dir / "gait.png", dpi=120)
     plt.close(fig)
+
+
+STUDY = Study("gait", "walks at 3-9 steps/s: speed, body-vibration variance and its frequency "
+              "(deterministic: no seed)", (), lambda out, o, runner: run_gait_study(out))

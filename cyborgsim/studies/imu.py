@@ -26,6 +26,7 @@ import dataclasses
 import functools
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -51,7 +52,15 @@ from cyborgsim.runs.interrupts import signals_deferred
 from cyborgsim.runs.outputs import report_progress, write_json
 from cyborgsim.runs.simulation import Simulation
 from cyborgsim.scenario.loader import SCHEMA, Scenario
-from cyborgsim.schema import validate
+from cyborgsim.schema import ScenarioError, validate
+from cyborgsim.studies.record import (
+    Option,
+    Study,
+    insects_option,
+    number,
+    seed_option,
+    trials_option,
+)
 from cyborgsim.worlds.experimenter import GuidingHand, HandParams
 
 ESTIMATORS = ("plain", "improved", "double_integration")
@@ -549,3 +558,41 @@ def run_imu3d_study(out_dir: Path, n_insects: int = 3, trials: int = 3, seed: in
                     before: EarlierRun | None = None) -> dict:
     """The 3D study; protocol 'guided' (default) or 'stimulated'; longest trial, s."""
     return _study(out_dir, "3d", n_insects, trials, seed, duration_s, protocol, before)
+
+
+def _check_before(kind: str) -> Callable[[dict[str, object]], dict[str, object]]:
+    """Read ``--before`` (an earlier imu``kind`` run) before anything is written; a folder
+    that is not one is refused in one line."""
+    def check(options: dict[str, object]) -> dict[str, object]:
+        if options["before"] is None:
+            return options
+        try:
+            return {**options, "before": load_earlier_run(options["before"], kind)}
+        except ValueError as err:
+            raise ScenarioError(str(err)) from None
+    return check
+
+
+def _options(protocols: tuple[str, ...], help: str) -> tuple[Option, ...]:
+    return (seed_option(), insects_option(3), trials_option(3, "trials per insect"),
+            Option("duration", 300.0, "longest trial, s", number(float, 1.0, 86400.0)),
+            Option("protocol", protocols[0], help, choices=protocols, metavar="NAME"),
+            Option("before", None, "an earlier run's output folder; its regimes, speed-variance "
+                   "windows and spectrum are set beside this run's", Path, metavar="DIR"))
+
+
+STUDY_2D = Study(
+    "imu2d", "IMU-only localization error on a flat 8 m x 12 m arena (natural: free walking, "
+    "no stimulation, as in the source; stimulated: random stimulation bursts)",
+    _options(("natural", "stimulated"), "natural or stimulated"),
+    lambda out, o, runner: run_imu2d_study(out, o["insects"], o["trials"], o["seed"],
+                                           o["duration"], o["protocol"], o["before"]),
+    check=_check_before("2d"))
+STUDY_3D = Study(
+    "imu3d", "IMU-only localization error with a 7.9 deg slope (guided: natural walking kept "
+    "on the path by the experimenter's hand, as in the source; stimulated: steered through "
+    "the waypoints by stimulation)",
+    _options(("guided", "stimulated"), "guided or stimulated"),
+    lambda out, o, runner: run_imu3d_study(out, o["insects"], o["trials"], o["seed"],
+                                           o["duration"], o["protocol"], o["before"]),
+    check=_check_before("3d"))

@@ -31,6 +31,13 @@ from controllers.exploration import Explorer, ImuPose
 from controllers.localization import ImprovedVarianceEstimator
 from cyborgsim.analysis import coverage
 from cyborgsim.runs.outputs import write_json
+from cyborgsim.studies.record import (
+    Study,
+    insects_option,
+    minutes_option,
+    seed_option,
+    trials_option,
+)
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 ARENA_M = (2.0, 3.0)
@@ -166,3 +173,12 @@ def _plot(out_dir: Path, res: list[dict]) -> None:
     fig.savefig(out_dir / "imu_explore.png", dpi=120)
     plt.close(fig)
 
+
+STUDY = Study(
+    "imu-explore", "SPEC 8: IMU-steered Levy exploration on the physics, true vs believed "
+    "coverage of 600 cells",
+    (seed_option(), insects_option(3), trials_option(3, "trials per insect"),
+     minutes_option(10.0)),
+    lambda out, o, runner: run_imu_explore_study(out, o["insects"], o["trials"], o["minutes"],
+                                                 o["seed"], runner),
+    on_runner=True, bad_input=(ValueError,))

@@ -45,6 +45,14 @@ from cyborgsim.runs.outputs import write_json
 from cyborgsim.runs.simulation import Simulation
 from cyborgsim.scenario.loader import SCHEMA, Scenario
 from cyborgsim.schema import validate
+from cyborgsim.studies.record import (
+    Option,
+    Study,
+    insects_option,
+    number,
+    seed_option,
+    trials_option,
+)
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 VARIANTS = ("tracking", "imu")
@@ -430,3 +438,18 @@ def plot_thermal_and_distance(path: Path, results: list[dict]) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+STUDY = Study(
+    "oven", "SPEC 3 oven experiment: thermal-source navigation with tracking (variant A) or "
+    "the IMU (variant B)",
+    (seed_option(), insects_option(3),
+     trials_option(None, "trials per insect", default_text="10 tracking / 3 imu per insect"),
+     Option("variant", "tracking", "navigation variant (both: same insects and seeds, side by "
+            "side)", choices=("tracking", "imu", "both")),
+     Option("mode", "predictive", "steering rule", choices=("plain", "predictive")),
+     Option("oven_c", 36.0, "oven surface temperature, C (SPEC 3: 28-50)",
+            number(float, 28.0, 50.0))),
+    lambda out, o, runner: run_oven_study(out, o["variant"], o["insects"], o["trials"],
+                                          o["seed"], o["oven_c"], o["mode"], runner),
+    on_runner=True)

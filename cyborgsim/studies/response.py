@@ -35,6 +35,7 @@ from cyborgsim.body.profiles import (
 )
 from cyborgsim.runs.interrupts import signals_deferred
 from cyborgsim.runs.outputs import report_progress, write_json
+from cyborgsim.studies.record import Study, insects_option, seed_option, trials_option
 from cyborgsim.worlds.arenas import InsectArena
 from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld
 
@@ -191,3 +192,10 @@ def _plot(path: Path, rows: list[dict], profiles: list[InsectProfile]) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+STUDY = Study(
+    "response", "stimulated linear/angular and natural speeds of the cohort against SPEC "
+    "section 6", (seed_option(), insects_option(4),
+                  trials_option(20, "trials per stimulus kind and insect")),
+    lambda out, o, runner: run_response_study(out, o["insects"], o["trials"], o["seed"]))

@@ -29,6 +29,8 @@ import numpy as np
 
 from cyborgsim.runs.outputs import write_json
 from cyborgsim.scenario import loader as scenario_mod
+from cyborgsim.schema import ScenarioError
+from cyborgsim.studies.record import Option, Study, seed_option, trials_option
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 PATH_DECIMATION = 100  # one trajectory point per simulated second (100 Hz rows)
@@ -178,3 +180,25 @@ def _plot(out_dir: Path, sc, runs: list[dict], limit: float) -> None:
     fig.tight_layout()
     fig.savefig(out_dir / "paths.png", dpi=120)
     plt.close(fig)
+
+
+def check_search_scenario(options: dict[str, object]) -> dict[str, object]:
+    """Refuse a ``--scenario`` that is not a search scenario, in the calling process (before a
+    cluster starts, so no worker's traceback precedes the one-line error)."""
+    from cyborgsim.runs.search_run import search_insect
+
+    try:
+        search_insect(scenario_mod.load(options["scenario"]))
+    except ScenarioError as err:
+        raise ScenarioError(f"study search: --scenario {options['scenario']} is not a search "
+                            f"scenario ({err})") from None
+    return options
+
+
+STUDY = Study(
+    "search", "SPEC 9 human search (three-phase explorer), one trial per seed: success, time to "
+    "find, false alarms, victim error, warm-air patches",
+    (seed_option(), trials_option(20, "seeds of the scenario (one trial each)"),
+     Option("scenario", "indoor", "the search scenario (indoor, outdoor or a .toml)")),
+    lambda out, o, runner: run_search_study(out, o["scenario"], o["trials"], o["seed"], runner),
+    on_runner=True, check=check_search_scenario, bad_input=(ValueError,))

@@ -20,6 +20,7 @@ from cyborgsim.runs.backpacks import build_simulation
 from cyborgsim.runs.outputs import write_json
 from cyborgsim.scenario import loader as scenario_mod
 from cyborgsim.scenario.loader import Scenario
+from cyborgsim.studies.record import Study, insects_option, seed_option, trials_option
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 SCENARIO = "waypoints"
@@ -94,3 +95,10 @@ def run_steering_study(out_dir: Path, insects: int = 3, trials: int = 3, seed: i
         }
     write_json(out_dir / "summary.json", summary)
     return summary
+
+
+STUDY = Study(
+    "steering", "plain vs predictive SPEC 5 steering on the waypoints course",
+    (seed_option(), insects_option(3), trials_option(3, "trials per insect and steering rule")),
+    lambda out, o, runner: run_steering_study(out, o["insects"], o["trials"], o["seed"], runner),
+    on_runner=True)

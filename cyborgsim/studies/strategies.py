@@ -36,6 +36,7 @@ from controllers.exploration import STRATEGIES, Explorer, check_strategy
 from cyborgsim.analysis import coverage
 from cyborgsim.body.profiles import LAB_COHORT_SIZE, cohort
 from cyborgsim.runs.outputs import write_json
+from cyborgsim.studies.record import Option, Study, number, seed_option, trials_option
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 from cyborgsim.worlds.kinematic import KinematicArena, KinematicParams, KinematicWorld
 
@@ -253,3 +254,17 @@ def _plot(out_dir: Path, jobs: list[Trial], res: dict, behaviours: tuple[str, ..
     fig.tight_layout()
     fig.savefig(out_dir / "trajectories.png", dpi=120)
     plt.close(fig)
+
+
+STUDY = Study(
+    "strategies", "SPEC 7: natural walk and the four Phase I strategies in a 20 m x 20 m arena "
+    "(kinematic world), coverage and search time",
+    (seed_option(), trials_option(30, "trials per behaviour and scenario"),
+     Option("hours", 24.0, "simulated hours per trial",
+            number(float, 0.0, 240.0, exclusive_low=True)),
+     Option("wall_pin_probability", 0.0, "the kinematic world's wall pins, per stimulated wall "
+            "contact (default 0: the body slides; study fidelity measures the hexapod's)",
+            number(float, 0.0, 1.0))),
+    lambda out, o, runner: run_strategy_study(out, o["trials"], o["hours"], o["seed"], runner,
+                                              wall_pin_probability=o["wall_pin_probability"]),
+    on_runner=True, bad_input=(ValueError,))
