@@ -16,6 +16,7 @@ import numpy as np
 from controllers.thermal_nav import ImuNavigator, TrackingNavigator
 from controllers.waypoints import WaypointFollower
 from cyborgsim.analysis.thermal_mosaic import render_thermal_mosaic
+from cyborgsim.analysis.top_view import draw_arena, scenario_boxes, scenario_ramp
 from cyborgsim.body.profiles import save_profiles
 from cyborgsim.runs.backpacks import build_simulation
 from cyborgsim.runs.interrupts import signals_deferred
@@ -167,14 +168,9 @@ def plot_paths(path: Path, scenario: Scenario, tables: list[np.ndarray],
     circles) and where it took thermal frames (filled: the source was sighted)."""
     sx, sy = scenario.data["arena"]["size_m"]
     fig, ax = plt.subplots(figsize=(6, 6 * sy / sx if sx >= sy else 6))
-    ax.add_patch(plt.Rectangle((-sx / 2, -sy / 2), sx, sy, fill=False, lw=1.5, color="0.3"))
-    for o in scenario.data["objects"]:
-        ax.plot(o["x_m"], o["y_m"], "^", color="tab:red", ms=8)
-        ax.annotate(o["name"], (o["x_m"], o["y_m"]), fontsize=7, xytext=(4, 4),
-                    textcoords="offset points")
-    for b in scenario.data["arena"]["boxes"]:
-        ax.add_patch(plt.Rectangle((b["x_m"] - b["length_m"] / 2, b["y_m"] - b["width_m"] / 2),
-                                   b["length_m"], b["width_m"], color="0.6"))
+    draw_arena(ax, (sx, sy), scenario_boxes(scenario.data["arena"]["boxes"]),
+               scenario_ramp(scenario.data["arena"]["ramp"]), scenario.data["objects"],
+               box_colour="0.6")
     for i, (placement, table, points) in enumerate(zip(scenario.placements(), tables, waypoints,
                                                        strict=True)):
         line, = ax.plot(table[:, 1], table[:, 2], lw=1.2, label=placement.name, zorder=3)

@@ -32,21 +32,14 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 from controllers.explorer import (
-    FOUND,
-    PHASE1,
-    PHASE2,
-    PHASE3_CHECK,
     PHASES,
     HumanSearch,
 )
+from cyborgsim.analysis.search_plots import plot_map
+from cyborgsim.analysis.search_video import VideoWriter
 from cyborgsim.runs.backpacks import build_simulation
 from cyborgsim.runs.interrupts import signals_deferred
 from cyborgsim.runs.outputs import staged_output, write_csv, write_json
@@ -54,19 +47,9 @@ from cyborgsim.runs.simulation import Simulation
 from cyborgsim.scenario.loader import Scenario
 from cyborgsim.schema import ScenarioError
 
-PHASE_COLOURS = {PHASE1: "tab:blue", PHASE2: "tab:orange", PHASE3_CHECK: "tab:red",
-                 FOUND: "tab:green"}
-PHASE_BGR = {PHASE1: (180, 119, 31), PHASE2: (14, 127, 255), PHASE3_CHECK: (40, 39, 214),
-             FOUND: (44, 160, 44)}
 SEARCH_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "yaw_rad", "est_x_m", "est_y_m", "est_yaw_rad",
                   "phase")
 COVERAGE_MIN = 0.25  # share of the 3 x 3 blob window an object must cover to be "at the blob"
-# One video frame per simulated second (the camera's 1 Hz), played at 8 frames per second: a
-# software (EGL) render costs about 0.1 s of CPU per 480 px frame, twice the physics of that
-# second.
-VIDEO_PERIOD_S = 1.0
-VIDEO_FPS = 8.0
-PANEL_PX = 176  # the side panel: time, phase, the latest thermal frame
 
 
 def search_insect(scenario: Scenario) -> int:
@@ -186,7 +169,8 @@ def simulate(scenario: Scenario, progress: bool = False, video: VideoWriter | No
                                        **truth.label(u, v, sim.time_s)})
             seen_events = len(explorer.events)
             if video is not None and sim.time_s >= video.next_t_s - 1e-9:
-                video.add(sim, index, explorer, rec)
+                video.add(sim.world.model, sim.world.data, sim.time_s, (x, y, yaw),
+                          explorer.phase, rec.frames[-1] if rec.frames else None)
             if bar is not None and k % round(1.0 / dt) == 0:
                 bar.update(1)
                 bar.set_postfix_str(f"t = {sim.time_s:.0f} s, {explorer.phase}")
@@ -314,181 +298,15 @@ def run_search(scenario: Scenario, out_dir: Path, video: bool = False,
                 summary["video"] = {"file": "search.mp4", "frames": writer.count,
                                     "renderer": writer.renderer_name}
             write_json(staging / "summary.json", summary)
-            write_csv(staging / "trajectory.csv", SEARCH_COLUMNS,
-                      np.array(rec.rows) if rec.rows else np.zeros((0, len(SEARCH_COLUMNS))))
+            table = np.array(rec.rows) if rec.rows else np.zeros((0, len(SEARCH_COLUMNS)))
+            write_csv(staging / "trajectory.csv", SEARCH_COLUMNS, table)
             if rec.frames:
                 np.savez_compressed(staging / "thermal_frames.npz",
                                     frames_c=np.stack(rec.frames),
                                     times_s=np.array(rec.frame_times_s),
                                     phases=np.array(rec.frame_phases))
-            plot_map(staging / "map.png", scenario, rec, explorer, summary)
+            plot_map(staging / "map.png", scenario, table, explorer, summary)
     return summary
-
-
-def plot_map(path: Path, scenario: Scenario, rec: SearchRecord, explorer: HumanSearch,
-             summary: dict) -> None:
-    """Top view: trajectory coloured by phase, walls/buildings, heat sources, detections and
-    the victim report."""
-    sx, sy = scenario.data["arena"]["size_m"]
-    fig, ax = plt.subplots(figsize=(6.5, 6.5 * max(sy / sx, 0.6)))
-    ax.add_patch(plt.Rectangle((-sx / 2, -sy / 2), sx, sy, fill=False, lw=1.5, color="0.3"))
-    for b in scenario.data["arena"]["boxes"]:
-        ax.add_patch(plt.Rectangle((b["x_m"] - b["length_m"] / 2, b["y_m"] - b["width_m"] / 2),
-                                   b["length_m"], b["width_m"], angle=b["yaw_deg"],
-                                   rotation_point="center", color="0.7"))
-    markers = {"person": ("*", "tab:red", 16), "warm_air_patch": ("o", "gold", 10),
-               "ceiling_lamp": ("P", "orange", 10), "ac_unit": ("s", "brown", 9)}
-    for o in scenario.data["objects"]:
-        kind = "person" if o["kind"].startswith("person") else o["kind"]
-        m, c, s = markers.get(kind, ("^", "purple", 9))
-        ax.plot(o["x_m"], o["y_m"], m, color=c, ms=s, mec="k", mew=0.5)
-        ax.annotate(o["name"], (o["x_m"], o["y_m"]), fontsize=7, xytext=(5, 4),
-                    textcoords="offset points")
-    table = np.array(rec.rows) if rec.rows else np.zeros((0, len(SEARCH_COLUMNS)))
-    for code, phase in enumerate(PHASES):
-        sel = table[:, 8] == code
-        if sel.any():
-            xy = np.where(sel[:, None], table[:, 1:3], np.nan)
-            ax.plot(xy[:, 0], xy[:, 1], lw=1.3, color=PHASE_COLOURS[phase], label=f"{phase}")
-    if len(table) and explorer.uses_tracking is False:
-        ax.plot(table[:, 5], table[:, 6], lw=0.8, ls=":", color="0.4",
-                label="IMU position estimate")
-    for d in explorer.detections:
-        c = "tab:orange" if d["phase"] == PHASE1 else "tab:red"
-        ax.plot(d["x_m"], d["y_m"], "x", color=c, ms=5)
-    if explorer.detections:
-        ax.plot([], [], "x", color="tab:orange", label="Phase I trigger (own pose)")
-        ax.plot([], [], "x", color="tab:red", label="Phase III frame (own pose)")
-    report = explorer.report
-    if report is not None and report["position_m"] is not None:
-        ax.plot(*report["position_m"], "D", color="tab:green", ms=9, mec="k",
-                label="reported victim")
-        ax.plot([report["explorer_pose_m"][0], report["position_m"][0]],
-                [report["explorer_pose_m"][1], report["position_m"][1]], "--", color="tab:green",
-                lw=0.8)
-    if len(table):
-        ax.plot(table[0, 1], table[0, 2], "go", ms=6, mec="k")
-        ax.plot(table[-1, 1], table[-1, 2], "ks", ms=5)
-    ax.set_aspect("equal")
-    ax.set_xlim(-sx / 2 - 0.05, sx / 2 + 0.05)
-    ax.set_ylim(-sy / 2 - 0.05, sy / 2 + 0.05)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    err = summary["victim_error_m"]
-    title = (f"{scenario.name} (seed {scenario.seed}): "
-             + (f"found at {summary['time_to_find_s']:.0f} s, report error {err:.2f} m"
-                if summary["found"] else
-                ("confirmed a non-person" if summary["confirmed"] else "not found")))
-    ax.set_title(title, fontsize=9)
-    ax.legend(loc="best", fontsize=6.5)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-class VideoWriter:
-    """The overhead video (module docstring): MuJoCo offscreen render where an OpenGL context
-    can be made, else an OpenCV drawing of the same top view."""
-
-    def __init__(self, path: Path, scenario: Scenario, width: int = 480):
-        self.path, self.scenario = path, scenario
-        sx, sy = scenario.data["arena"]["size_m"]
-        self.width = width - width % 2
-        self.height = round(self.width * sy / sx) // 2 * 2
-        self.next_t_s = 0.0
-        self.count = 0
-        self.renderer_name: str | None = None
-        self._renderer = None
-        self._camera = None
-        self._writer: cv2.VideoWriter | None = None
-        self._trail: list[tuple[float, float, str]] = []
-
-    def _start(self, sim: Simulation) -> None:
-        import mujoco
-
-        try:
-            model = sim.world.model
-            model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
-            model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
-            self._renderer = mujoco.Renderer(model, self.height, self.width)
-            cam = mujoco.MjvCamera()
-            cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-            cam.lookat[:] = (0.0, 0.0, 0.0)
-            cam.elevation, cam.azimuth = -90.0, 90.0
-            # Orthographic: the free camera's fovy is then the view's height in m.
-            sy = self.scenario.data["arena"]["size_m"][1]
-            cam.orthographic = 1
-            model.vis.global_.fovy = 1.08 * sy
-            cam.distance = 10.0
-            self._camera = cam
-            self.renderer_name = "mujoco"
-        except Exception as err:  # no OpenGL context here: draw the view instead
-            self._renderer = None
-            self.renderer_name = f"opencv (no OpenGL: {type(err).__name__})"
-        self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"),
-                                       VIDEO_FPS, (self.width + PANEL_PX, self.height))
-
-    def _to_px(self, x: float, y: float) -> tuple[int, int]:
-        sx, sy = self.scenario.data["arena"]["size_m"]
-        if self._renderer is not None:  # the render's scale: the arena height fills 1/1.08
-            scale = self.height / (1.08 * sy)
-        else:
-            scale = min(self.width / sx, self.height / sy)
-        return (round(self.width / 2 + x * scale), round(self.height / 2 - y * scale))
-
-    def _drawn_view(self, sim: Simulation, index: int) -> np.ndarray:
-        img = np.full((self.height, self.width, 3), 235, np.uint8)
-        for b in self.scenario.data["arena"]["boxes"]:
-            hx, hy = b["length_m"] / 2, b["width_m"] / 2
-            c, s = math.cos(math.radians(b["yaw_deg"])), math.sin(math.radians(b["yaw_deg"]))
-            corners = [self._to_px(b["x_m"] + c * px - s * py, b["y_m"] + s * px + c * py)
-                       for px, py in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))]
-            cv2.fillPoly(img, [np.array(corners, np.int32)], (150, 150, 150))
-        for o in self.scenario.data["objects"]:
-            colour = (40, 40, 220) if o["kind"].startswith("person") else (0, 140, 255)
-            cv2.circle(img, self._to_px(o["x_m"], o["y_m"]), 6, colour, -1)
-        x, y, _, yaw, _, _ = sim.true_pose(index)
-        tip = self._to_px(x + 0.08 * math.cos(yaw), y + 0.08 * math.sin(yaw))
-        cv2.arrowedLine(img, self._to_px(x, y), tip, (20, 20, 20), 2, tipLength=0.5)
-        return img
-
-    def add(self, sim: Simulation, index: int, explorer: HumanSearch, rec: SearchRecord
-            ) -> None:
-        if self._writer is None:
-            self._start(sim)
-        x, y, *_ = sim.true_pose(index)
-        self._trail.append((x, y, explorer.phase))
-        if self._renderer is not None:
-            self._renderer.update_scene(sim.world.data, camera=self._camera)
-            img = cv2.cvtColor(self._renderer.render(), cv2.COLOR_RGB2BGR)
-        else:
-            img = self._drawn_view(sim, index)
-        for (x0, y0, _), (x1, y1, phase) in zip(self._trail, self._trail[1:], strict=False):
-            cv2.line(img, self._to_px(x0, y0), self._to_px(x1, y1), PHASE_BGR[phase], 2)
-        cv2.circle(img, self._to_px(x, y), 12, PHASE_BGR[explorer.phase], 2)  # the insect
-        panel = np.zeros((self.height, PANEL_PX, 3), np.uint8)  # beside the view: hides nothing
-        cv2.putText(panel, f"t = {sim.time_s:.1f} s", (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6,
-                    (255, 255, 255), 1, cv2.LINE_AA)
-        cv2.putText(panel, explorer.phase, (8, 52), cv2.FONT_HERSHEY_SIMPLEX, 0.8,
-                    PHASE_BGR[explorer.phase], 2, cv2.LINE_AA)
-        if rec.frames:
-            frame = rec.frames[-1]
-            lo, hi = float(frame.min()), float(frame.max())
-            norm = np.uint8(255 * np.clip((frame - lo) / max(hi - lo, 1e-6), 0, 1))
-            inset = cv2.resize(cv2.applyColorMap(norm, cv2.COLORMAP_INFERNO), (160, 160),
-                               interpolation=cv2.INTER_NEAREST)
-            panel[70:230, 8:168] = inset
-            cv2.putText(panel, f"thermal {lo:.0f}-{hi:.0f} C", (8, 250),
-                        cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
-        self._writer.write(np.hstack([img, panel]))
-        self.count += 1
-        self.next_t_s += VIDEO_PERIOD_S
-
-    def close(self) -> None:
-        if self._writer is not None:
-            self._writer.release()
-        if self._renderer is not None:
-            self._renderer.close()
 
 
 def bench_search(simulated_s: float = 60.0) -> dict:

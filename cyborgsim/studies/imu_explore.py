@@ -30,6 +30,7 @@ import numpy as np
 from controllers.exploration import Explorer, ImuPose
 from controllers.localization import ImprovedVarianceEstimator
 from cyborgsim.analysis import coverage
+from cyborgsim.analysis.top_view import draw_arena
 from cyborgsim.runs.outputs import write_json
 from cyborgsim.studies.record import (
     Study,
@@ -165,7 +166,7 @@ def _plot(out_dir: Path, res: list[dict]) -> None:
     truth, belief = np.array(res[0]["truth"]), np.array(res[0]["belief"])
     axes[1].plot(truth[:, 1], truth[:, 2], lw=0.8, label="true path")
     axes[1].plot(belief[:, 1], belief[:, 2], lw=0.8, label="IMU estimate")
-    axes[1].add_patch(plt.Rectangle(BOUNDS_M[:2], ARENA_M[0], ARENA_M[1], fill=False, lw=1))
+    draw_arena(axes[1], ARENA_M, wall_lw=1.0, wall_colour="k")
     axes[1].set_aspect("equal")
     axes[1].legend(fontsize=8)
     axes[1].set_title("trial 0: path and its estimate")

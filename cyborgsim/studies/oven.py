@@ -39,6 +39,7 @@ import numpy as np
 
 from controllers.navigation import SteeringParams
 from controllers.thermal_nav import ImuNavigator, ThermalNavParams, TrackingNavigator
+from cyborgsim.analysis.top_view import draw_arena
 from cyborgsim.body.profiles import InsectProfile, cohort, save_profiles
 from cyborgsim.runs.backpacks import IMU_GAIN_KEY, calibrate_imu_gain
 from cyborgsim.runs.outputs import write_json
@@ -363,7 +364,7 @@ def _side_by_side(by_variant: dict[str, list[dict]]) -> list[dict]:
 
 def _arena_axes(ax) -> None:
     sx, sy = ARENA_M
-    ax.add_patch(plt.Rectangle((-sx / 2, -sy / 2), sx, sy, fill=False, color="0.3"))
+    draw_arena(ax, ARENA_M, wall_lw=1.0)
     d, w = OVEN_SIZE_M
     ax.add_patch(plt.Rectangle((OVEN_XY_M[0] - w / 2, OVEN_XY_M[1] - d / 2), w, d,
                                color="tab:red"))

@@ -27,6 +27,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from cyborgsim.analysis.top_view import (
+    ObjectStyle,
+    draw_arena,
+    draw_objects,
+    scenario_boxes,
+    scenario_ramp,
+)
 from cyborgsim.runs.outputs import write_json
 from cyborgsim.scenario import loader as scenario_mod
 from cyborgsim.schema import ScenarioError
@@ -34,6 +41,9 @@ from cyborgsim.studies.record import Option, Study, seed_option, trials_option
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 PATH_DECIMATION = 100  # one trajectory point per simulated second (100 Hz rows)
+# paths.png marks persons and other sources, unnamed.
+OBJECTS = ObjectStyle({"person": ("*", "tab:red", 10)}, ("^", "orange", 10), edge=True,
+                      names=False)
 
 
 def search_trial(params: dict) -> dict:
@@ -157,10 +167,8 @@ def _plot(out_dir: Path, sc, runs: list[dict], limit: float) -> None:
 
     sx, sy = sc.data["arena"]["size_m"]
     fig, ax = plt.subplots(figsize=(6, 6 * max(sy / sx, 0.6)))
-    ax.add_patch(plt.Rectangle((-sx / 2, -sy / 2), sx, sy, fill=False, color="0.3"))
-    for b in sc.data["arena"]["boxes"]:
-        ax.add_patch(plt.Rectangle((b["x_m"] - b["length_m"] / 2, b["y_m"] - b["width_m"] / 2),
-                                   b["length_m"], b["width_m"], color="0.75"))
+    draw_arena(ax, (sx, sy), scenario_boxes(sc.data["arena"]["boxes"]),
+               scenario_ramp(sc.data["arena"]["ramp"]), wall_lw=1.0, box_colour="0.75")
     for r in runs:
         xy = np.array(r["path_xy_m"])
         if len(xy):
@@ -169,10 +177,7 @@ def _plot(out_dir: Path, sc, runs: list[dict], limit: float) -> None:
         if r["found"] and r["victim_report"]["position_m"] is not None:
             ax.plot(*r["victim_report"]["position_m"], "D", ms=4, color="tab:green", mec="k",
                     mew=0.3)
-    for o in sc.data["objects"]:
-        ax.plot(o["x_m"], o["y_m"], "*" if o["kind"].startswith("person") else "^",
-                color="tab:red" if o["kind"].startswith("person") else "orange", ms=10,
-                mec="k", mew=0.5)
+    draw_objects(ax, sc.data["objects"], OBJECTS)  # above the paths
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")

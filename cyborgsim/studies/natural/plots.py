@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy import stats
 
+from cyborgsim.analysis.top_view import draw_arena
 from cyborgsim.body.natural_walk import NaturalWalkParams
 from cyborgsim.studies.natural.segmentation import (
     MAX_WALK_M,
@@ -39,11 +40,7 @@ def plot_path(path: Path, tr: Trajectory, m: Measurements) -> None:
             continue
         sl = slice(i0, min(i1 + 1, len(tr.t_s)))
         ax.plot(tr.x_m[sl], tr.y_m[sl], lw=0.7, color=colours[r.label])
-    half_x, half_y = tr.arena_size_m[0] / 2, tr.arena_size_m[1] / 2
-    ax.add_patch(plt.Rectangle((-half_x, -half_y), 2 * half_x, 2 * half_y, fill=False, lw=2))
-    b = WALL_BAND_M
-    ax.add_patch(plt.Rectangle((-half_x + b, -half_y + b), 2 * (half_x - b), 2 * (half_y - b),
-                               fill=False, lw=0.6, ls=":", color="0.5"))
+    draw_arena(ax, tr.arena_size_m, wall_lw=2.0, wall_colour="k", band_m=WALL_BAND_M)
     ax.plot(tr.x_m[0], tr.y_m[0], "r*", ms=10)
     exit_i = np.minimum(np.searchsorted(tr.t_s, m.exit_t_s), len(tr.t_s) - 1)
     ax.plot(tr.x_m[exit_i], tr.y_m[exit_i], "v", ms=5, color="tab:red", label="wall exits")
