@@ -32,6 +32,7 @@ Pure numpy/OpenCV: no simulator imports (this runs on the backpack).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -192,14 +193,49 @@ def outdoor_rule(
     return OutdoorCheck(n_total > min_pixels and n_window >= min_in_window, n_total, n_window)
 
 
-def blob_bearing_rad(u: float, n_px: int = 32, fov_deg: float = 90.0) -> float:
+BEARING_MODELS = ("linear", "pinhole")
+
+
+@dataclass(frozen=True)
+class CameraGeometry:
+    """The thermal camera as the on-board software models it: ``n_px`` columns (and rows) over
+    a square ``fov_deg`` field of view (deg), and the ``bearing`` model that maps a column to
+    a bearing: "linear" (the SPEC's alpha = (u - 1) * fov / (n - 1), ``blob_bearing_rad``) or
+    "pinhole" (the angle of the column's centre on the image plane)."""
+
+    n_px: int = 32
+    fov_deg: float = 90.0
+    bearing: str = "linear"
+
+    def __post_init__(self) -> None:
+        if self.bearing not in BEARING_MODELS:
+            raise ValueError(f"bearing model {self.bearing!r}; allowed: "
+                             + ", ".join(BEARING_MODELS))
+
+    def column_tan(self, col_edge: float) -> float:
+        """Image-plane coordinate (tan of the angle, positive to the RIGHT) of a column edge
+        position ``col_edge`` in 0..n_px (0: the left image border)."""
+        return math.tan(math.radians(self.fov_deg / 2.0)) * (2.0 * col_edge / self.n_px - 1.0)
+
+    def bearing_rad(self, u: float) -> float:
+        """Bearing of pixel column ``u`` (1-based) from the optical axis, rad, positive to the
+        LEFT (counter-clockwise, as world yaw), in this camera's bearing model."""
+        if self.bearing == "linear":
+            return blob_bearing_rad(u, self)
+        return -math.atan(self.column_tan(u - 0.5))
+
+
+CAMERA = CameraGeometry()  # the backpack's camera: 32 x 32 px, 90 deg, the SPEC's linear model
+
+
+def blob_bearing_rad(u: float, camera: CameraGeometry = CAMERA) -> float:
     """Bearing of image column ``u`` relative to the optical axis, rad, positive to the LEFT
-    (counter-clockwise seen from above, as world yaw).
+    (counter-clockwise seen from above, as world yaw), in the SPEC's linear model.
 
     The SPEC's linear mapping alpha = (u - 1) * fov / (n - 1) runs from the image's left edge;
     with u growing to the right (clockwise), the bearing is fov/2 - alpha, so the world
     bearing of the blob is yaw + fov/2 - alpha (the SPEC's "theta - 45 deg + alpha" holds
     for an image whose u grows counter-clockwise).
     """
-    alpha_deg = (u - 1.0) * fov_deg / (n_px - 1.0)
-    return float(np.radians(fov_deg / 2.0 - alpha_deg))
+    alpha_deg = (u - 1.0) * camera.fov_deg / (camera.n_px - 1.0)
+    return float(np.radians(camera.fov_deg / 2.0 - alpha_deg))

@@ -36,12 +36,12 @@ frame period; Phase II's navigator models its own detector delay).
 Victim report (what a rescue team needs): on confirmation, the person's position is
 estimated from the backpack's own pose (tracking indoors, the IMU estimate outdoors), the
 blob bearing and a range from the frame, averaged over the confirming frames. Range model
-(``estimate_range_m``): the camera is a forward-looking pinhole with a ``fov_deg`` (90 deg)
-square field of view over ``n_px`` (32) pixels, about 20 mm above the floor. From so low, a
-seated person's height leaves the top of the image at any useful range (head at ~1.2 m is
-above the 45 deg half field of view closer than 1.2 m) and the floor contact is at the
-horizon, so the vertical extent carries no range; the horizontal extent does: the hot
-region (pixels in the environment's range, 8-connected to the blob) spans image-plane
+(``estimate_range_m``): the camera (``SearchParams.camera``) is a forward-looking pinhole with
+a square field of view of ``fov_deg`` (90 deg) over ``n_px`` (32) pixels, about 20 mm above the
+floor. From so low, a seated person's height leaves the top of the image at any useful range
+(head at ~1.2 m is above the 45 deg half field of view closer than 1.2 m) and the floor
+contact is at the horizon, so the vertical extent carries no range; the horizontal extent
+does: the hot region (pixels in the environment's range, 8-connected to the blob) spans image-plane
 coordinates x_left..x_right (x = tan of the column edge's angle), and a body of width W
 (``person_width_m``, 0.45 m: a seated adult's hips/knees seen from the front) at axial
 distance Z spans W / Z of them: Z = W / (x_right - x_left); the range along the blob's
@@ -77,6 +77,7 @@ from controllers.blob import (
     OUTDOOR_RANGE_C,
     OUTDOOR_WINDOW_PX,
     Blob,
+    CameraGeometry,
     check_frame,
     detect_blob,
     outdoor_rule,
@@ -106,6 +107,10 @@ class HumanCheck(Protocol):
     (``controllers.classifier.OnBoardHumanCheck``)."""
 
     def decide(self, frame_c: object, u: object, v: object): ...
+
+
+# The backpack's camera as the range estimate models it.
+PINHOLE_CAMERA = CameraGeometry(bearing="pinhole")
 
 
 @dataclass(frozen=True)
@@ -139,8 +144,7 @@ class SearchParams:
     strategy: str = "levy"
     person_width_m: float = 0.45
     range_limits_m: tuple[float, float] = (0.2, 6.0)
-    fov_deg: float = 90.0
-    n_px: int = 32
+    camera: CameraGeometry = PINHOLE_CAMERA
     steering_mode: str = "predictive"
     exploration: ExplorationParams = field(default_factory=lambda: ExplorationParams(
         navigator=WaypointParams(mode="predictive")))
@@ -165,18 +169,6 @@ class SearchParams:
     @property
     def recaptures(self) -> bool:
         return self.environment == "outdoor" if self.recapture is None else self.recapture
-
-
-def column_tan(col_edge: float, n_px: int = 32, fov_deg: float = 90.0) -> float:
-    """Image-plane coordinate (tan of the angle, positive to the RIGHT) of a column edge
-    position ``col_edge`` in 0..n_px (0: the left image border)."""
-    return math.tan(math.radians(fov_deg / 2.0)) * (2.0 * col_edge / n_px - 1.0)
-
-
-def pinhole_bearing_rad(u: float, n_px: int = 32, fov_deg: float = 90.0) -> float:
-    """Bearing of pixel column ``u`` (1-based) from the optical axis, positive to the LEFT
-    (counter-clockwise, as world yaw), for the pinhole camera."""
-    return -math.atan(column_tan(u - 0.5, n_px, fov_deg))
 
 
 def hot_region(frame_c: np.ndarray, blob: Blob, range_c: tuple[float, float],
@@ -215,12 +207,12 @@ def estimate_range_m(frame_c: np.ndarray, blob: Blob, params: SearchParams
         return None
     cols = np.flatnonzero(region.any(axis=0))
     left, right = int(cols[0]), int(cols[-1]) + 1  # column edges
-    span = column_tan(right, params.n_px, params.fov_deg) - column_tan(
-        left, params.n_px, params.fov_deg)
-    bearing = pinhole_bearing_rad(blob.u, params.n_px, params.fov_deg)
+    camera = params.camera
+    span = camera.column_tan(right) - camera.column_tan(left)
+    bearing = camera.bearing_rad(blob.u)
     axial = params.person_width_m / span
     rng = float(np.clip(axial / math.cos(bearing), *params.range_limits_m))
-    return RangeEstimate(rng, bearing, right - left, left == 0 or right == params.n_px)
+    return RangeEstimate(rng, bearing, right - left, left == 0 or right == camera.n_px)
 
 
 class HumanSearch:
@@ -399,7 +391,8 @@ class HumanSearch:
         p = self.params
         nav = ThermalNavParams(steering=SteeringParams(mode=p.steering_mode),
                                phase3_pct=p.phase3_pct, thermal_range_c=p.range_c,
-                               stop_at_phase3=True, fov_deg=p.fov_deg)
+                               stop_at_phase3=True,  # the navigator's SPEC bearings: linear
+                               camera=dataclasses.replace(p.camera, bearing="linear"))
         if self.uses_tracking:
             self.navigator = TrackingNavigator(nav)
             variant = "A (tracking)"

@@ -50,7 +50,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from controllers.api import Channel, ImuSample, Observation, StimulationCommand
-from controllers.blob import INDOOR_RANGE_C, blob_bearing_rad, check_frame, detect_blob
+from controllers.blob import (
+    CAMERA,
+    INDOOR_RANGE_C,
+    CameraGeometry,
+    check_frame,
+    detect_blob,
+)
 from controllers.localization import ImprovedVarianceEstimator
 from controllers.navigation import Steering, SteeringParams, wrap_angle
 from controllers.waypoints import SpeedTracker
@@ -66,20 +72,20 @@ PHASE3 = "phase3"
 GAVE_UP = "gave_up"
 
 
-def zone_channel(u: int, n_px: int = 32) -> Channel:
+def zone_channel(u: int, camera: CameraGeometry = CAMERA) -> Channel:
     """The u-zone rule of variant B: turn toward a blob at the image edges, run forward when
     it is in the middle. Small u is the insect's left, so u 1..10 -> right cercus (turn
     left, counter-clockwise), 23..32 -> left cercus (turn right)."""
-    if u <= ZONE_LEFT_MAX_U * n_px / 32:
+    if u <= ZONE_LEFT_MAX_U * camera.n_px / 32:
         return Channel.RIGHT
-    if u >= ZONE_RIGHT_MIN_U * n_px / 32:
+    if u >= ZONE_RIGHT_MIN_U * camera.n_px / 32:
         return Channel.LEFT
     return Channel.BOTH
 
 
-def middle_zone_half_width_deg(n_px: int = 32, fov_deg: float = 90.0) -> float:
+def middle_zone_half_width_deg(camera: CameraGeometry = CAMERA) -> float:
     """Half width (deg) of the u-zone that runs forward (u 11..22): the bearing of its edge."""
-    return math.degrees(blob_bearing_rad(ZONE_LEFT_MAX_U + 0.5, n_px, fov_deg))
+    return math.degrees(camera.bearing_rad(ZONE_LEFT_MAX_U + 0.5))
 
 
 @dataclass(frozen=True)
@@ -144,7 +150,7 @@ class ThermalNavParams:
     reacquire_first_deg: float = 45.0  # step 1: toward the last side, past H by half the FOV
     reacquire_sweep_deg: float = 90.0  # steps 2 and 3: up to 90 deg either way of H
     step_timeout_s: float = 20.0
-    fov_deg: float = 90.0
+    camera: CameraGeometry = CAMERA
 
 
 class _ThermalNavigator:
@@ -252,7 +258,7 @@ class _ThermalNavigator:
                          ) -> tuple[float, tuple[float, float]]:
         """World bearing of the blob (rad) and the target L ahead along it, from the pose at
         capture."""
-        gamma = pose_cap[2] + blob_bearing_rad(u, 32, self.params.fov_deg)
+        gamma = pose_cap[2] + self.params.camera.bearing_rad(u)
         L = self.params.step_m
         return gamma, (pose_cap[0] + L * math.cos(gamma), pose_cap[1] + L * math.sin(gamma))
 
@@ -386,7 +392,7 @@ class ImuNavigator(_ThermalNavigator):
         # IMU rule and the u-zone rule agree about when to run forward.
         params = replace(params, steering=replace(
             params.steering, heading_tolerance_deg=middle_zone_half_width_deg(
-                32, params.fov_deg)))
+                params.camera)))
         super().__init__(params)
         self.start_m = (float(start_m[0]), float(start_m[1]))
         self.estimator = ImprovedVarianceEstimator(gain=gain, mode="2d")
@@ -429,7 +435,7 @@ class ImuNavigator(_ThermalNavigator):
             pose_cap = ready[3]
             record = self._detect(ready)
             if record.sighted:
-                bearing = blob_bearing_rad(record.u, 32, p.fov_deg)
+                bearing = p.camera.bearing_rad(record.u)
                 self.target_heading = pose_cap[2] + bearing
                 self.last_side = 1.0 if bearing > 0 else -1.0
                 self.source_estimate_m = self._estimate_source(record.u, pose_cap)[1]
@@ -439,7 +445,7 @@ class ImuNavigator(_ThermalNavigator):
                              thermal_info_pct=record.thermal_info_pct)
                 self.state = "track"
                 self._lost_reason = "source lost: re-acquisition found nothing"
-                self._pending_zone = (zone_channel(record.u), bearing)
+                self._pending_zone = (zone_channel(record.u, p.camera), bearing)
             elif self.state == "track":
                 self.state = "steer_back"
                 self._step_started_s = t_s

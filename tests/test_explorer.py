@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from controllers.api import ImuSample, Observation, TrackingPose
-from controllers.blob import detect_blob
+from controllers.blob import CameraGeometry, detect_blob
 from controllers.explorer import (
     FOUND,
     PHASE1,
@@ -20,13 +20,13 @@ from controllers.explorer import (
     PHASE3_CHECK,
     HumanSearch,
     SearchParams,
-    column_tan,
     estimate_range_m,
 )
 from cyborgsim import cli
 from cyborgsim.constants import SCENARIO_DIR
 
 BOUNDS = (-2.4, -3.3, 2.4, 3.3)
+CAMERA = CameraGeometry(bearing="pinhole")
 
 
 @dataclass
@@ -160,10 +160,10 @@ def test_range_and_bearing_from_the_pinhole_geometry(range_m: float, bearing_deg
     b = math.radians(bearing_deg)
     axial, lateral = range_m * math.cos(b), -range_m * math.sin(b)  # image x is to the right
     edges = [(lateral + s * params.person_width_m / 2) / axial for s in (-1, 1)]
-    cols = [round((e / column_tan(32) + 1) * 16) for e in edges]
+    cols = [round((e / CAMERA.column_tan(32) + 1) * 16) for e in edges]
     frame = frame_with(cols=(cols[0], cols[1]), rows=(4, 28))
     est = estimate_range_m(frame, detect_blob(frame), params)
-    pixel_share = (column_tan(1) - column_tan(0)) / (edges[1] - edges[0])
+    pixel_share = (CAMERA.column_tan(1) - CAMERA.column_tan(0)) / (edges[1] - edges[0])
     assert est.range_m == pytest.approx(range_m, rel=1.5 * pixel_share)
     assert math.degrees(est.bearing_rad) == pytest.approx(bearing_deg, abs=3.0)
     assert not est.clipped
