@@ -11,15 +11,16 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers import classifier
 from controllers.api import Controller
 from controllers.calibration import calibrate_gain
-from controllers import classifier
 from controllers.exploration import ExplorationParams
 from controllers.explorer import HumanSearch, SearchParams
 from controllers.localization import K_SEED, ImprovedVarianceEstimator
 from controllers.thermal_nav import ImuNavigator, ThermalNavParams, TrackingNavigator
 from controllers.waypoints import WaypointFollower, WaypointParams
 from cyborgsim.body.profiles import InsectProfile
+from cyborgsim.runs.calibration import calibration_run
 from cyborgsim.runs.simulation import SETTLE_S, Simulation
 from cyborgsim.scenario.loader import SCHEMA, Scenario
 from cyborgsim.schema import ScenarioError, validate
@@ -85,17 +86,11 @@ def calibrate_imu_gain(profile: InsectProfile, seed: int = 0) -> float:
             "arena": {"size_m": [8.0, 8.0]},
             "insects": [{"x_m": -3.0, "y_m": 0.0, "behaviour": "steady"}]}
     scenario = Scenario(Path("<oven calibration>"), validate("oven calibration", data, SCHEMA))
-    sim = Simulation(scenario, controllers=[None], profiles=[profile])
-    samples, xy = [], []
-    for k in range(round(7.0 / sim.world.control_timestep_s)):
-        sample = sim.step()[0]
-        if k >= 200:
-            samples.append(sample)
-            xy.append(sim.true_pose(0)[:2])
-    points = np.array(xy)[::10]
+    run = calibration_run(scenario, [profile])
+    points = run.truth[1:, 1:3][::10]  # the path after each sample, every 0.1 s
     distance = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
     factory = functools.partial(ImprovedVarianceEstimator, mode="2d")
-    return calibrate_gain(samples, distance, factory).gain
+    return calibrate_gain(run.samples, distance, factory).gain
 
 
 def build_simulation(scenario: Scenario, settle_s: float = SETTLE_S,

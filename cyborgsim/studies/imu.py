@@ -48,6 +48,7 @@ from controllers.waypoints import WaypointFollower
 from cyborgsim.analysis import regimes
 from cyborgsim.analysis.signals import dominant_frequency_hz, power_share_below
 from cyborgsim.body.profiles import InsectProfile, cohort, save_profiles
+from cyborgsim.runs.calibration import WALK_IN_S, calibration_run
 from cyborgsim.runs.interrupts import signals_deferred
 from cyborgsim.runs.outputs import report_progress, write_json
 from cyborgsim.runs.simulation import Simulation
@@ -133,9 +134,6 @@ def path_length_m(truth: np.ndarray, dims: int = 2, stride: int = 10) -> float:
     return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
 
 
-WALK_IN_S = 2.0  # the released insect is walking before the timed run starts
-
-
 def calibrate(profile_index: int, seed: int, surface: str) -> dict:
     """5 s calibration and a fresh 60 s check on a surface ('floor' or 'slope').
 
@@ -155,9 +153,8 @@ def calibrate(profile_index: int, seed: int, surface: str) -> dict:
         if surface == "slope":
             data["arena"]["ramp"] = dict(RAMP, length_m=6.0)
             data["arena"]["size_m"] = [8.0, 8.0]
-        rec = record(_scenario(f"calibration {surface}", data))
-        skip = round(WALK_IN_S / 0.01)
-        runs[label] = rec.samples[skip:], rec.truth[skip:]
+        run = calibration_run(_scenario(f"calibration {surface}", data))
+        runs[label] = run.samples, run.truth
     samples, truth = runs["calibration"]
     dims = 3 if surface == "slope" else 2
     for name, factory in factories.items():
