@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from cyborgsim.analysis.thermal_mosaic import render_thermal_mosaic
+from cyborgsim.analysis.top_view import draw_arena
 from cyborgsim.body.profiles import save_profiles
 from cyborgsim.runs.backpacks import build_simulation, program
 from cyborgsim.runs.interrupts import signals_deferred
@@ -140,14 +141,8 @@ def plot_paths(path: Path, scenario: Scenario, tables: list[np.ndarray],
     circles) and where it took thermal frames (filled: the source was sighted)."""
     sx, sy = scenario.arena.size_m
     fig, ax = plt.subplots(figsize=(6, 6 * sy / sx if sx >= sy else 6))
-    ax.add_patch(plt.Rectangle((-sx / 2, -sy / 2), sx, sy, fill=False, lw=1.5, color="0.3"))
-    for o in scenario.thermal.objects:
-        ax.plot(o.x_m, o.y_m, "^", color="tab:red", ms=8)
-        ax.annotate(o.name, (o.x_m, o.y_m), fontsize=7, xytext=(4, 4),
-                    textcoords="offset points")
-    for b in scenario.arena.boxes:
-        ax.add_patch(plt.Rectangle((b.x_m - b.length_m / 2, b.y_m - b.width_m / 2),
-                                   b.length_m, b.width_m, color="0.6"))
+    draw_arena(ax, (sx, sy), scenario.arena.boxes, scenario.arena.ramp,
+               scenario.thermal.objects, box_colour="0.6")
     for i, (insect, table, points) in enumerate(zip(scenario.insects, tables, waypoints,
                                                     strict=True)):
         line, = ax.plot(table[:, 1], table[:, 2], lw=1.2, label=insect.name, zorder=3)

@@ -26,6 +26,7 @@ import dataclasses
 import functools
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -47,11 +48,21 @@ from controllers.waypoints import WaypointFollower
 from cyborgsim.analysis import regimes
 from cyborgsim.analysis.signals import dominant_frequency_hz, power_share_below
 from cyborgsim.body.profiles import InsectProfile, cohort, save_profiles
+from cyborgsim.runs.calibration import WALK_IN_S, calibration_run
 from cyborgsim.runs.interrupts import signals_deferred
 from cyborgsim.runs.outputs import report_progress, write_json
 from cyborgsim.runs.simulation import Simulation
 from cyborgsim.scenario.loader import from_dict
 from cyborgsim.scenario.spec import Scenario
+from cyborgsim.schema import ScenarioError
+from cyborgsim.studies.record import (
+    Option,
+    Study,
+    insects_option,
+    number,
+    seed_option,
+    trials_option,
+)
 from cyborgsim.worlds.experimenter import GuidingHand, HandParams
 
 ESTIMATORS = ("plain", "improved", "double_integration")
@@ -124,9 +135,6 @@ def path_length_m(truth: np.ndarray, dims: int = 2, stride: int = 10) -> float:
     return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
 
 
-WALK_IN_S = 2.0  # the released insect is walking before the timed run starts
-
-
 def calibrate(profile_index: int, seed: int, surface: str) -> dict:
     """5 s calibration and a fresh 60 s check on a surface ('floor' or 'slope').
 
@@ -146,9 +154,8 @@ def calibrate(profile_index: int, seed: int, surface: str) -> dict:
         if surface == "slope":
             data["arena"]["ramp"] = dict(RAMP, length_m=6.0)
             data["arena"]["size_m"] = [8.0, 8.0]
-        rec = record(_scenario(f"calibration {surface}", data))
-        skip = round(WALK_IN_S / 0.01)
-        runs[label] = rec.samples[skip:], rec.truth[skip:]
+        run = calibration_run(_scenario(f"calibration {surface}", data))
+        runs[label] = run.samples, run.truth
     samples, truth = runs["calibration"]
     dims = 3 if surface == "slope" else 2
     for name, factory in factories.items():
@@ -549,3 +556,41 @@ def run_imu3d_study(out_dir: Path, n_insects: int = 3, trials: int = 3, seed: in
                     before: EarlierRun | None = None) -> dict:
     """The 3D study; protocol 'guided' (default) or 'stimulated'; longest trial, s."""
     return _study(out_dir, "3d", n_insects, trials, seed, duration_s, protocol, before)
+
+
+def _check_before(kind: str) -> Callable[[dict[str, object]], dict[str, object]]:
+    """Read ``--before`` (an earlier imu``kind`` run) before anything is written; a folder
+    that is not one is refused in one line."""
+    def check(options: dict[str, object]) -> dict[str, object]:
+        if options["before"] is None:
+            return options
+        try:
+            return {**options, "before": load_earlier_run(options["before"], kind)}
+        except ValueError as err:
+            raise ScenarioError(str(err)) from None
+    return check
+
+
+def _options(protocols: tuple[str, ...], help: str) -> tuple[Option, ...]:
+    return (seed_option(), insects_option(3), trials_option(3, "trials per insect"),
+            Option("duration", 300.0, "longest trial, s", number(float, 1.0, 86400.0)),
+            Option("protocol", protocols[0], help, choices=protocols, metavar="NAME"),
+            Option("before", None, "an earlier run's output folder; its regimes, speed-variance "
+                   "windows and spectrum are set beside this run's", Path, metavar="DIR"))
+
+
+STUDY_2D = Study(
+    "imu2d", "IMU-only localization error on a flat 8 m x 12 m arena (natural: free walking, "
+    "no stimulation, as in the source; stimulated: random stimulation bursts)",
+    _options(("natural", "stimulated"), "natural or stimulated"),
+    lambda out, o, runner: run_imu2d_study(out, o["insects"], o["trials"], o["seed"],
+                                           o["duration"], o["protocol"], o["before"]),
+    check=_check_before("2d"))
+STUDY_3D = Study(
+    "imu3d", "IMU-only localization error with a 7.9 deg slope (guided: natural walking kept "
+    "on the path by the experimenter's hand, as in the source; stimulated: steered through "
+    "the waypoints by stimulation)",
+    _options(("guided", "stimulated"), "guided or stimulated"),
+    lambda out, o, runner: run_imu3d_study(out, o["insects"], o["trials"], o["seed"],
+                                           o["duration"], o["protocol"], o["before"]),
+    check=_check_before("3d"))

@@ -30,7 +30,15 @@ import numpy as np
 from controllers.exploration import Explorer, ImuPose
 from controllers.localization import ImprovedVarianceEstimator
 from cyborgsim.analysis import coverage
+from cyborgsim.analysis.top_view import draw_arena
 from cyborgsim.runs.outputs import write_json
+from cyborgsim.studies.record import (
+    Study,
+    insects_option,
+    minutes_option,
+    seed_option,
+    trials_option,
+)
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 ARENA_M = (2.0, 3.0)
@@ -158,7 +166,7 @@ def _plot(out_dir: Path, res: list[dict]) -> None:
     truth, belief = np.array(res[0]["truth"]), np.array(res[0]["belief"])
     axes[1].plot(truth[:, 1], truth[:, 2], lw=0.8, label="true path")
     axes[1].plot(belief[:, 1], belief[:, 2], lw=0.8, label="IMU estimate")
-    axes[1].add_patch(plt.Rectangle(BOUNDS_M[:2], ARENA_M[0], ARENA_M[1], fill=False, lw=1))
+    draw_arena(axes[1], ARENA_M, wall_lw=1.0, wall_colour="k")
     axes[1].set_aspect("equal")
     axes[1].legend(fontsize=8)
     axes[1].set_title("trial 0: path and its estimate")
@@ -166,3 +174,12 @@ def _plot(out_dir: Path, res: list[dict]) -> None:
     fig.savefig(out_dir / "imu_explore.png", dpi=120)
     plt.close(fig)
 
+
+STUDY = Study(
+    "imu-explore", "SPEC 8: IMU-steered Levy exploration on the physics, true vs believed "
+    "coverage of 600 cells",
+    (seed_option(), insects_option(3), trials_option(3, "trials per insect"),
+     minutes_option(10.0)),
+    lambda out, o, runner: run_imu_explore_study(out, o["insects"], o["trials"], o["minutes"],
+                                                 o["seed"], runner),
+    on_runner=True, bad_input=(ValueError,))

@@ -39,11 +39,20 @@ import numpy as np
 
 from controllers.navigation import SteeringParams
 from controllers.thermal_nav import ImuNavigator, ThermalNavParams, TrackingNavigator
+from cyborgsim.analysis.top_view import draw_arena
 from cyborgsim.body.profiles import InsectProfile, cohort, save_profiles
 from cyborgsim.runs.backpacks import IMU_GAIN_KEY, calibrate_imu_gain
 from cyborgsim.runs.outputs import write_json
 from cyborgsim.runs.simulation import Simulation
 from cyborgsim.scenario.loader import from_dict
+from cyborgsim.studies.record import (
+    Option,
+    Study,
+    insects_option,
+    number,
+    seed_option,
+    trials_option,
+)
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 VARIANTS = ("tracking", "imu")
@@ -354,7 +363,7 @@ def _side_by_side(by_variant: dict[str, list[dict]]) -> list[dict]:
 
 def _arena_axes(ax) -> None:
     sx, sy = ARENA_M
-    ax.add_patch(plt.Rectangle((-sx / 2, -sy / 2), sx, sy, fill=False, color="0.3"))
+    draw_arena(ax, ARENA_M, wall_lw=1.0)
     d, w = OVEN_SIZE_M
     ax.add_patch(plt.Rectangle((OVEN_XY_M[0] - w / 2, OVEN_XY_M[1] - d / 2), w, d,
                                color="tab:red"))
@@ -429,3 +438,18 @@ def plot_thermal_and_distance(path: Path, results: list[dict]) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+STUDY = Study(
+    "oven", "SPEC 3 oven experiment: thermal-source navigation with tracking (variant A) or "
+    "the IMU (variant B)",
+    (seed_option(), insects_option(3),
+     trials_option(None, "trials per insect", default_text="10 tracking / 3 imu per insect"),
+     Option("variant", "tracking", "navigation variant (both: same insects and seeds, side by "
+            "side)", choices=("tracking", "imu", "both")),
+     Option("mode", "predictive", "steering rule", choices=("plain", "predictive")),
+     Option("oven_c", 36.0, "oven surface temperature, C (SPEC 3: 28-50)",
+            number(float, 28.0, 50.0))),
+    lambda out, o, runner: run_oven_study(out, o["variant"], o["insects"], o["trials"],
+                                          o["seed"], o["oven_c"], o["mode"], runner),
+    on_runner=True)

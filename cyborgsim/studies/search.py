@@ -27,11 +27,21 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from cyborgsim.analysis.top_view import (
+    ObjectStyle,
+    draw_arena,
+    draw_objects,
+)
 from cyborgsim.runs.outputs import write_json
 from cyborgsim.scenario import loader as scenario_mod
+from cyborgsim.schema import ScenarioError
+from cyborgsim.studies.record import Option, Study, seed_option, trials_option
 from cyborgsim.studies.runner import RunnerConfig, Trial, run_trials
 
 PATH_DECIMATION = 100  # one trajectory point per simulated second (100 Hz rows)
+# paths.png marks persons and other sources, unnamed.
+OBJECTS = ObjectStyle({"person": ("*", "tab:red", 10)}, ("^", "orange", 10), edge=True,
+                      names=False)
 
 
 def search_trial(params: dict) -> dict:
@@ -155,10 +165,7 @@ def _plot(out_dir: Path, sc, runs: list[dict], limit: float) -> None:
 
     sx, sy = sc.arena.size_m
     fig, ax = plt.subplots(figsize=(6, 6 * max(sy / sx, 0.6)))
-    ax.add_patch(plt.Rectangle((-sx / 2, -sy / 2), sx, sy, fill=False, color="0.3"))
-    for b in sc.arena.boxes:
-        ax.add_patch(plt.Rectangle((b.x_m - b.length_m / 2, b.y_m - b.width_m / 2),
-                                   b.length_m, b.width_m, color="0.75"))
+    draw_arena(ax, (sx, sy), sc.arena.boxes, sc.arena.ramp, wall_lw=1.0, box_colour="0.75")
     for r in runs:
         xy = np.array(r["path_xy_m"])
         if len(xy):
@@ -167,10 +174,7 @@ def _plot(out_dir: Path, sc, runs: list[dict], limit: float) -> None:
         if r["found"] and r["victim_report"]["position_m"] is not None:
             ax.plot(*r["victim_report"]["position_m"], "D", ms=4, color="tab:green", mec="k",
                     mew=0.3)
-    for o in sc.thermal.objects:
-        ax.plot(o.x_m, o.y_m, "*" if o.kind.startswith("person") else "^",
-                color="tab:red" if o.kind.startswith("person") else "orange", ms=10,
-                mec="k", mew=0.5)
+    draw_objects(ax, sc.thermal.objects, OBJECTS)  # above the paths
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -178,3 +182,25 @@ def _plot(out_dir: Path, sc, runs: list[dict], limit: float) -> None:
     fig.tight_layout()
     fig.savefig(out_dir / "paths.png", dpi=120)
     plt.close(fig)
+
+
+def check_search_scenario(options: dict[str, object]) -> dict[str, object]:
+    """Refuse a ``--scenario`` that is not a search scenario, in the calling process (before a
+    cluster starts, so no worker's traceback precedes the one-line error)."""
+    from cyborgsim.runs.search_run import search_insect
+
+    try:
+        search_insect(scenario_mod.load(options["scenario"]))
+    except ScenarioError as err:
+        raise ScenarioError(f"study search: --scenario {options['scenario']} is not a search "
+                            f"scenario ({err})") from None
+    return options
+
+
+STUDY = Study(
+    "search", "SPEC 9 human search (three-phase explorer), one trial per seed: success, time to "
+    "find, false alarms, victim error, warm-air patches",
+    (seed_option(), trials_option(20, "seeds of the scenario (one trial each)"),
+     Option("scenario", "indoor", "the search scenario (indoor, outdoor or a .toml)")),
+    lambda out, o, runner: run_search_study(out, o["scenario"], o["trials"], o["seed"], runner),
+    on_runner=True, check=check_search_scenario, bad_input=(ValueError,))
