@@ -94,6 +94,7 @@ class Simulation:
                                        camera_config, backend=thermal["backend"],
                                        rng=np.random.default_rng(seeds[3 * i + 2]),
                                        camera_seed=scenario.seed * 1000 + i)
+                camera.bind(self.world.model)
             hand = experimenters[i] if experimenters is not None else None
             if hand is not None and brain is None:
                 raise ValueError(f"insect {i}: a guiding hand needs drive 'insect'")

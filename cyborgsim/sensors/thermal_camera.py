@@ -64,6 +64,7 @@ from cyborgsim.sensors.camera_backends import BACKENDS, Backend, RayGrid, make_b
 from cyborgsim.worlds.thermal.radiometry import (
     apparent_radiance,
     band_spectrum,
+    build_inverse_table,
     radiance_slope,
     temperature_from_radiance,
 )
@@ -327,6 +328,7 @@ class ThermalCamera:
         cfg = self.config
         self.grid = RayGrid(cfg.resolution_px, cfg.supersample, cfg.fov_deg)
         slope = radiance_slope(cfg.netd_reference_c)
+        build_inverse_table()  # set-up work, not the first frame's
         self._noise_sd_radiance = cfg.temporal_noise_sd_k * slope
         fpn_rng = np.random.default_rng(np.random.SeedSequence(camera_seed, spawn_key=(7,)))
         shape = (cfg.resolution_px, cfg.resolution_px)
@@ -338,7 +340,9 @@ class ThermalCamera:
         self.last_capture_t_s: float | None = None
 
     # ----------------------------------------------------------------- binding
-    def _bind(self, model: mujoco.MjModel) -> Backend:
+    def bind(self, model: mujoco.MjModel) -> Backend:
+        """Bind to ``model`` (resolve the camera, build the backend) unless already bound;
+        a run binds before its clock starts, else the first frame does it."""
         if self._model is model and self._backend is not None:
             return self._backend
         self.close()
@@ -386,7 +390,7 @@ class ThermalCamera:
 
     def radiance_frame(self, model: mujoco.MjModel, data: mujoco.MjData, t_s: float) -> np.ndarray:
         """Noise-free band radiance (W/m^2/sr) per pixel after the optics, (res, res)."""
-        backend = self._bind(model)
+        backend = self.bind(model)
         patches = self.scene.patch_states(model, t_s)
         rot = data.cam_xmat[self.cam_id].reshape(3, 3)
         dirs = self.grid.directions_cam @ rot.T
@@ -408,7 +412,7 @@ class ThermalCamera:
     ) -> np.ndarray:
         """Solid-angle share (0..1) of each pixel that sees one of ``geom_ids`` (ground truth
         for evaluations; nothing on board sees this)."""
-        backend = self._bind(model)
+        backend = self.bind(model)
         dirs = self.grid.directions_cam @ data.cam_xmat[self.cam_id].reshape(3, 3).T
         ids, _ = backend.trace(data, self.cam_id, dirs, need_depth=False)
         return self.grid.pixel_average(np.isin(ids, geom_ids).astype(np.float64))

@@ -89,6 +89,12 @@ def _lut(low_m: float, high_m: float) -> tuple[NDArray[np.float64], NDArray[np.f
     return temps_c, radiance
 
 
+def build_inverse_table(low_m: float = BAND_LOW_M, high_m: float = BAND_HIGH_M) -> None:
+    """Build the inverse map's lookup table now (once per process and band: about 0.25 s of
+    Planck quadrature), so that a camera made before a run does not pay it in its first frame."""
+    _lut(low_m, high_m)
+
+
 def temperature_from_radiance(
     radiance: ArrayLike, low_m: float = BAND_LOW_M, high_m: float = BAND_HIGH_M
 ) -> NDArray[np.float64]:
