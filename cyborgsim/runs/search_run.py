@@ -50,6 +50,7 @@ from controllers.explorer import (
 from cyborgsim.runs.backpacks import build_simulation
 from cyborgsim.runs.interrupts import signals_deferred
 from cyborgsim.runs.outputs import staged_output, write_csv, write_json
+from cyborgsim.runs.progress import Progress
 from cyborgsim.runs.simulation import Simulation
 from cyborgsim.scenario.loader import Scenario
 from cyborgsim.schema import ScenarioError
@@ -153,12 +154,7 @@ def simulate(scenario: Scenario, progress: bool = False, video: VideoWriter | No
     rec = SearchRecord()
     dt = sim.world.control_timestep_s
     n_steps = round(scenario.duration_s / dt)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=round(scenario.duration_s), unit="sim s", desc=scenario.name,
-                   leave=True, dynamic_ncols=True)
+    bar = Progress(round(scenario.duration_s), scenario.name, "sim s") if progress else None
     phase_code = {p: k for k, p in enumerate(PHASES)}
     seen_events = 0
     wall0, cpu0 = time.perf_counter(), time.process_time()
@@ -188,8 +184,8 @@ def simulate(scenario: Scenario, progress: bool = False, video: VideoWriter | No
             if video is not None and sim.time_s >= video.next_t_s - 1e-9:
                 video.add(sim, index, explorer, rec)
             if bar is not None and k % round(1.0 / dt) == 0:
-                bar.update(1)
                 bar.set_postfix_str(f"t = {sim.time_s:.0f} s, {explorer.phase}")
+                bar.update(1)
             if explorer.done:
                 break
     except KeyboardInterrupt:

@@ -44,6 +44,7 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from cyborgsim.runs.outputs import OutputLock, sigterm_as_interrupt
+from cyborgsim.runs.progress import Progress
 from cyborgsim.schema import ScenarioError
 
 CONNECT_TIMEOUT_S = 5.0  # an existing scheduler that does not answer within this is an error
@@ -373,11 +374,7 @@ def _quiet_dask() -> Iterator[None]:
             lg.setLevel(level)
 
 
-def _progress_bar(total: int, done: int, desc: str, enabled: bool):
-    """Trials done of ``total`` with the time left, on stderr (into a log file, not a
-    terminal: a line every 30 s at most)."""
-    from tqdm import tqdm
-
-    return tqdm(total=total, initial=done, desc=desc, unit="trial", file=sys.stderr,
-                disable=not enabled, dynamic_ncols=True, smoothing=0.1,
-                mininterval=0.1 if sys.stderr.isatty() else 30.0)
+def _progress_bar(total: int, done: int, desc: str, enabled: bool) -> Progress:
+    """Trials done of ``total`` on stderr (``cyborgsim.runs.progress``: a bar on a terminal,
+    else a line every few percent)."""
+    return Progress(total, desc, "trial", initial=done, enabled=enabled)
