@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from cyborgsim.runs.outputs import OutputInUseError, OutputLock, resumable_output, staged_output
+from cyborgsim.studies import runner
 from cyborgsim.studies.runner import (
     RunnerConfig,
     RunnerError,
@@ -86,6 +87,28 @@ def test_a_trial_file_of_other_params_is_recomputed(tmp_path: Path,
     assert sorted(changed.recomputed) == sorted(first.results) and changed.skipped == []
     assert changed.results["sq-000"]["square"] == 100
     assert changed.summary()["trials_computed"] == 3
+
+
+def test_a_trial_file_made_by_other_code_is_recomputed_and_said_so(
+        tmp_path: Path, shared: RunnerConfig, capsys: pytest.CaptureFixture,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    run_trials(square, _trials(3), tmp_path, shared)
+    stored = json.loads((tmp_path / "sq-001.json").read_text())
+    assert stored["code"] == runner.code_fingerprint()
+    stored["code"]["source_sha256"] = "0" * 64  # made by older code
+    stored["result"]["square"] = -1
+    (tmp_path / "sq-001.json").write_text(json.dumps(stored))
+    capsys.readouterr()
+    again = run_trials(square, _trials(3), tmp_path, shared)
+    assert again.recomputed == ["sq-001"] and again.results["sq-001"]["square"] == 1
+    lines = [line for line in capsys.readouterr().err.splitlines() if "other code" in line]
+    assert len(lines) == 1 and "1 trial file(s)" in lines[0]
+    # A code change (a new fingerprint) recomputes every trial.
+    monkeypatch.setattr(runner, "code_fingerprint", lambda: {"version": "next"})
+    changed = run_trials(square, _trials(3), tmp_path, shared)
+    assert sorted(changed.recomputed) == ["sq-000", "sq-001", "sq-002"]
+    assert "3 trial file(s) were made by other code" in capsys.readouterr().err
+    assert json.loads((tmp_path / "sq-002.json").read_text())["code"] == {"version": "next"}
 
 
 def test_corrupt_or_truncated_trial_file_is_recomputed_with_a_warning(

@@ -6,9 +6,13 @@ processes: by default on an embedded ``LocalCluster`` (``workers`` processes, on
 or on an existing cluster (``scheduler``: its address, e.g. ``tcp://10.0.0.5:8786``).
 
 Each finished trial is written at once and atomically (a temporary file, then ``os.replace``) to
-``trial_dir/<key>.json``, with the trial function's name and the parameters it ran with. A
-rerun reuses a trial file only when both match; one made with other parameters, or one that
-cannot be read (corrupt, truncated), is computed again (the latter with a warning). So an
+``trial_dir/<key>.json``, with the trial function's name, the parameters it ran with and the
+fingerprint of the code that made it (``code_fingerprint``: the package version and SHA-256
+hashes of the model files and of the source; source files rather than the git commit, so that
+it works in an install without git and counts uncommitted edits). A rerun reuses a trial file
+only when all three match; one made with other parameters, or by other code (one line says how
+many), or one that cannot be read (corrupt, truncated), is computed again (the latter with a
+warning). So an
 interrupted study loses only the trials under way: Ctrl-C or SIGTERM stops the run, keeps what
 finished and returns ``interrupted=True``. Two runs writing to one trial folder at once are
 refused (the folder's lock, ``cyborgsim.runs.outputs.OutputLock``). Each run that computed trials
@@ -30,6 +34,8 @@ import asyncio
 import contextlib
 import dataclasses
 import datetime
+import functools
+import hashlib
 import json
 import logging
 import os
@@ -43,12 +49,17 @@ import warnings
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
+from cyborgsim import __version__
+from cyborgsim.constants import REPO_ROOT
 from cyborgsim.runs.outputs import OutputLock, sigterm_as_interrupt
 from cyborgsim.runs.progress import Progress
 from cyborgsim.schema import ScenarioError
 
 CONNECT_TIMEOUT_S = 5.0  # an existing scheduler that does not answer within this is an error
 TRIAL_FILE_FORMAT = 1
+# What the trials' results depend on besides their parameters (REPO_ROOT-relative globs).
+MODEL_FILES = ("models/cockroach/*.xml", "controllers/data/*")
+SOURCE_FILES = ("cyborgsim/**/*.py", "controllers/**/*.py")
 KEY_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 RUN_LOG = "_runs.json"  # beside the trial files (no key starts with "_"): one entry per run
 
@@ -114,6 +125,27 @@ class TrialResults:
                 "trial_s_total": sum(self.trial_s.values())}
 
 
+def _files_hash(patterns: Sequence[str]) -> str:
+    """SHA-256 over the files matching ``patterns`` under REPO_ROOT, each by its relative path
+    and its bytes, in sorted order."""
+    digest = hashlib.sha256()
+    files = sorted({f for p in patterns for f in REPO_ROOT.glob(p) if f.is_file()})
+    for f in files:
+        digest.update(f.relative_to(REPO_ROOT).as_posix().encode() + b"\0")
+        digest.update(f.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+@functools.cache
+def code_fingerprint() -> dict[str, str]:
+    """What made a trial's result, stored in its file: the package version, and SHA-256
+    hashes of the model files (``MODEL_FILES``: the MJCF models and the backpack's shipped
+    data) and of every .py file of ``cyborgsim`` and ``controllers`` (``SOURCE_FILES``).
+    Computed once per process (tens of ms)."""
+    return {"version": __version__, "models_sha256": _files_hash(MODEL_FILES),
+            "source_sha256": _files_hash(SOURCE_FILES)}
+
+
 def run_trials(fn: Callable[[dict], dict], trials: Sequence[Trial], trial_dir: Path,
                config: RunnerConfig = RunnerConfig(), desc: str = "trials") -> TrialResults:
     """Run ``fn(trial.params)`` for every trial without a valid file in ``trial_dir``, on
@@ -147,18 +179,23 @@ def _reuse_finished(trials: Sequence[Trial], trial_dir: Path, function: str,
     """Put the trials with a valid file into ``out`` (results, trial_s, skipped); the others,
     to compute."""
     pending: list[Trial] = []
-    stale = 0
+    stale = {"stale": 0, "outdated": 0}
     for trial in trials:
         found = _read_trial(trial_dir / f"{trial.key}.json", function, trial.params)
-        if found is None or found == "stale":
-            stale += found == "stale"
+        if found is None or isinstance(found, str):
+            if found is not None:
+                stale[found] += 1
             pending.append(trial)
         else:
             out.results[trial.key], out.trial_s[trial.key] = found
             out.skipped.append(trial.key)
-    if stale:
-        print(f"{trial_dir}: {stale} trial file(s) were made with other parameters; "
+    if stale["stale"]:
+        print(f"{trial_dir}: {stale['stale']} trial file(s) were made with other parameters; "
               "computing them again", file=sys.stderr)
+    if stale["outdated"]:
+        print(f"{trial_dir}: {stale['outdated']} trial file(s) were made by other code "
+              f"(cyborgsim version, model or source hash differs); computing them again",
+              file=sys.stderr)
     return pending
 
 
@@ -188,7 +225,8 @@ def _check(trials: Sequence[Trial], config: RunnerConfig) -> None:
 def _read_trial(path: Path, function: str,
                 params: dict) -> tuple[dict, float] | str | None:
     """A trial file's (result, seconds); ``"stale"`` if made by another function or with
-    other parameters; None if there is none or it cannot be read (with a warning)."""
+    other parameters, ``"outdated"`` if by other code (``code_fingerprint``); None if there is
+    none or it cannot be read (with a warning)."""
     if not path.exists():
         return None
     try:
@@ -197,6 +235,8 @@ def _read_trial(path: Path, function: str,
             raise ValueError(f"format {stored.get('format')!r}, not {TRIAL_FILE_FORMAT}")
         if stored["function"] != function or stored["params"] != json.loads(json.dumps(params)):
             return "stale"
+        if stored.get("code") != code_fingerprint():
+            return "outdated"
         result, seconds = stored["result"], float(stored["trial_s"])
         if not isinstance(result, dict):
             raise ValueError("result is not an object")
@@ -269,7 +309,8 @@ def _compute(fn: Callable[[dict], dict], pending: list[Trial], trial_dir: Path, 
                 result = json.loads(text)
                 _write_trial(trial_dir / f"{trial.key}.json", json.dumps(
                     {"format": TRIAL_FILE_FORMAT, "key": trial.key, "function": function,
-                     "params": trial.params, "trial_s": seconds, "result": result}))
+                     "params": trial.params, "code": code_fingerprint(), "trial_s": seconds,
+                     "result": result}))
                 out.results[trial.key] = result
                 out.trial_s[trial.key] = seconds
                 out.recomputed.append(trial.key)
