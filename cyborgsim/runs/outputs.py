@@ -237,10 +237,5 @@ def write_csv(path: Path, header: Sequence[str], rows: np.ndarray) -> None:
 
 
 def report_progress(label: str, done: int, total: int, unit: str) -> None:
-    """One line on stderr after a finished item of a study, e.g. ``gait: 3/7 walks``; when
-    stderr is not a terminal, only as ``done`` passes each ``STEP_PCT`` percent and at the end
-    (``cyborgsim.runs.progress``)."""
-    from cyborgsim.runs.progress import is_terminal, passes_step
-
-    if is_terminal(sys.stderr) or passes_step(done - 1, done, total):
-        print(f"{label}: {done}/{total} {unit}", file=sys.stderr, flush=True)
+    """One line on stderr after each finished item of a study, e.g. ``gait: 3/7 walks``."""
+    print(f"{label}: {done}/{total} {unit}", file=sys.stderr, flush=True)

@@ -1,6 +1,8 @@
-"""Progress on stderr, for every run and study: a tqdm bar on a terminal; elsewhere (a log
-file, a pipe) a plain line at every ``STEP_PCT`` percent and at the end, so that a log keeps
-a few tens of lines rather than thousands of carriage-return redraws."""
+"""Progress on stderr for the long loops (the search run's simulated seconds, the study
+runner's trials): a tqdm bar on a terminal; elsewhere (a log file, a pipe) a plain line at
+every ``STEP_PCT`` percent and at the end, so that a log keeps a few tens of lines rather than
+thousands of carriage-return redraws. (Studies with a few hundred items at most write one
+plain line per finished item instead: ``cyborgsim.runs.outputs.report_progress``.)"""
 
 from __future__ import annotations
 
