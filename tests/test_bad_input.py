@@ -242,6 +242,12 @@ CASES = [
          ["study", "imu2d", "--insects", "1", "--trials", "1", "--out", "{tmp}/out"], 130,
          ("interrupted",), signals=((0.0, signal.SIGINT),), kept=True,
          after="imu2d: 1/1 insects calibrated"),
+    # issue 26 items 3, 5 (several people: tests/test_run_summaries.py)
+    Case("two-searchers", {"s.toml": _with(
+        ('drive = "cpg"', 'camera = true\n[insects.controller]\nkind = "search"'),
+        extra=SECOND_INSECT.format(x=0.3) + 'camera = true\n[insects.controller]\n'
+        'kind = "search"\n' + PERSON.replace("x_m = 0.0", "x_m = 0.4"))}, SCEN, 2,
+         ("s.toml", "insects[1].controller.kind", "only one insect may search")),
 ]
 
 

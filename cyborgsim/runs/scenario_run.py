@@ -105,6 +105,7 @@ def _write_outputs(scenario: Scenario, sim: Simulation, rows: list[np.ndarray], 
         "real_time_factor": recorded * sim.world.control_timestep_s / wall_s
         if wall_s > 0 else None,
         "imu_flag_count": flags,
+        "mujoco_warnings": sim.mujoco_warnings(),
         "insects": insects,
     }
     save_profiles(staging / "profiles.json", sim.profiles)

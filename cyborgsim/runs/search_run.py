@@ -5,7 +5,10 @@ confirmed or the time limit (SPEC section 9), what it recorded, and its truth.
 folder:
 - ``summary.json``: found (a person confirmed, and the source at the blob really a person),
   time to find, the phase timeline (every transition with its reason), the victim report and
-  its error against the person's true position, the distance walked, the localization error
+  its error against the true position of the person found (every person of the scene is a
+  possible find; ``people`` lists each: name, position, found, distance from the report; with
+  a report on no person the error is to the nearest person), the distance walked, the
+  localization error
   of the explorer's own pose, false alarms, warm-air patches met and rejected, real-time
   factor and CPU time; ``interrupted`` when stopped by Ctrl-C / SIGTERM;
 - ``trajectory.csv``: true pose, the explorer's pose estimate and phase at 100 Hz;
@@ -71,11 +74,18 @@ PANEL_PX = 176  # the side panel: time, phase, the latest thermal frame
 
 
 def search_insect(scenario: Scenario) -> int:
-    """Index of the (first) insect with the search controller; ScenarioError if none."""
-    for i, insect in enumerate(scenario.data["insects"]):
-        if insect["controller"]["kind"] == "search":
-            return i
-    raise ScenarioError(f"{scenario.path}: no insect has controller kind 'search'")
+    """Index of the insect with the search controller; ScenarioError if none, or if more than
+    one (a search party is not simulated yet: only one would search)."""
+    searchers = [i for i, insect in enumerate(scenario.data["insects"])
+                 if insect["controller"]["kind"] == "search"]
+    if not searchers:
+        raise ScenarioError(f"{scenario.path}: no insect has controller kind 'search'")
+    if len(searchers) > 1:
+        raise ScenarioError(
+            f"{scenario.path}: key 'insects[{searchers[1]}].controller.kind': only one insect "
+            f"may search (insects {', '.join(map(str, searchers))} have kind 'search'); a "
+            "search party is not simulated yet")
+    return searchers[0]
 
 
 def is_search(scenario: Scenario) -> bool:
@@ -198,12 +208,32 @@ def simulate(scenario: Scenario, progress: bool = False, video: VideoWriter | No
     return sim, explorer, rec
 
 
-def person_position(scenario: Scenario) -> tuple[float, float] | None:
-    """True (x, y) of the scenario's person (the first object of a person kind), m."""
-    for o in scenario.data["objects"]:
-        if o["kind"].startswith("person"):
-            return (o["x_m"], o["y_m"])
-    return None
+def people(scenario: Scenario) -> dict[str, tuple[float, float]]:
+    """Every person of the scenario (objects of a person kind): name -> true (x, y), m, in
+    file order."""
+    return {o["name"]: (o["x_m"], o["y_m"]) for o in scenario.data["objects"]
+            if o["kind"].startswith("person")}
+
+
+def _people_found(persons: dict[str, tuple[float, float]], report: dict | None,
+                  confirmed_object: str | None) -> tuple[str | None, list[dict]]:
+    """The person the report is measured to, and each person's entry (name, position, found,
+    distance from the reported position, m). The person measured to is the one found (at the
+    blob of the confirming frame); with a report on no person, the person nearest to it; with
+    no report, the first."""
+    at = report["position_m"] if report is not None else None
+    distance = {name: math.hypot(at[0] - xy[0], at[1] - xy[1]) if at is not None else None
+                for name, xy in persons.items()}
+    target = None
+    if confirmed_object in persons:
+        target = confirmed_object
+    elif at is not None and persons:
+        target = min(persons, key=lambda name: distance[name])
+    elif persons:
+        target = next(iter(persons))
+    entries = [{"name": name, "xy_m": list(xy), "found": name == confirmed_object,
+                "distance_from_report_m": distance[name]} for name, xy in persons.items()]
+    return target, entries
 
 
 def summarize(scenario: Scenario, sim: Simulation, explorer: HumanSearch,
@@ -215,21 +245,24 @@ def summarize(scenario: Scenario, sim: Simulation, explorer: HumanSearch,
         else np.zeros(1)
     loc_err = np.hypot(table[:, 5] - table[:, 1], table[:, 6] - table[:, 2]) if len(table) \
         else np.zeros(1)
-    person = person_position(scenario)
     report = explorer.report
     decisions = [lab for lab in rec.labels if lab["event"] == "phase3_decision"]
     person_decisions = [lab for lab in decisions if lab["is_person"]]
     false_alarms = [lab for lab in person_decisions if not lab["kind"].startswith("person")]
-    confirmed_truth = None
+    confirmed_truth = confirmed_object = None
     if report is not None:
         tail = person_decisions[-report["frames"]:]
         confirmed_truth = tail[-1]["kind"] if tail else None
+        confirmed_object = tail[-1]["object"] if tail else None
     found = report is not None and confirmed_truth is not None and \
         confirmed_truth.startswith("person")
-    victim_error = None
-    if report is not None and report["position_m"] is not None and person is not None:
-        victim_error = math.hypot(report["position_m"][0] - person[0],
-                                  report["position_m"][1] - person[1])
+    persons = people(scenario)
+    target, people_entries = _people_found(
+        persons, report if report is not None and report["position_m"] is not None else None,
+        confirmed_object if found else None)
+    person = persons[target] if target is not None else None
+    victim_error = next((e["distance_from_report_m"] for e in people_entries
+                         if e["name"] == target), None)
     triggers = [lab for lab in rec.labels if lab["event"] == "trigger"]
     rejected = [lab for lab in rec.labels if lab["event"] == "recapture_rejected"]
     patch_triggers = [lab for lab in triggers if lab["kind"] == "warm_air_patch"]
@@ -260,6 +293,7 @@ def summarize(scenario: Scenario, sim: Simulation, explorer: HumanSearch,
         "victim_report": report,
         "person_true_xy_m": list(person) if person else None,
         "victim_error_m": victim_error,
+        "people": people_entries,
         "distance_walked_m": float(steps.sum()),
         "localization_error_m": {
             "at_confirmation": float(loc_err[i_confirm]) if i_confirm is not None else None,
@@ -277,6 +311,7 @@ def summarize(scenario: Scenario, sim: Simulation, explorer: HumanSearch,
         "phase1_destinations": len(explorer.destinations),
         "rejected_sources_m": [list(s) for s in explorer.rejected_sources],
         "thermal_frames": len(rec.frames),
+        "mujoco_warnings": sim.mujoco_warnings(),
         "wall_clock_s": rec.wall_s,
         "cpu_s": rec.cpu_s,
         "real_time_factor": sim_s / rec.wall_s if rec.wall_s > 0 else None,

@@ -11,6 +11,7 @@ camera's frame rate), and the tracking pose where the scenario enables external 
 from __future__ import annotations
 
 import dataclasses
+import sys
 
 import numpy as np
 
@@ -142,6 +143,17 @@ class Simulation:
                 if rig.brain is not None and rig.brain.receive(cmd, t):
                     rig.delivered += 1
         return samples
+
+    def mujoco_warnings(self) -> dict:
+        """MuJoCo's warnings in this run (``PhysicsWorld.mujoco_warnings``: by type and a
+        total), for the summary; one line on stderr when there were any."""
+        found = self.world.mujoco_warnings()
+        if found["total"]:
+            kinds = ", ".join(f"{name} x {n}" for name, n in found["by_type"].items())
+            print(f"warning: {self.scenario.path}: MuJoCo warned {found['total']} time(s) "
+                  f"({kinds}); the physics may be invalid (mujoco_warnings in summary.json)",
+                  file=sys.stderr)
+        return found
 
     def true_pose(self, i: int = 0) -> tuple[float, float, float, float, float, float]:
         """(x, y, z) in m and (yaw, pitch, roll) in rad of insect i's thorax."""

@@ -142,6 +142,11 @@ class PhysicsWorld:
         self._leg_views = [(self._ctrl[_as_slice(h.actuator_ids)], self._act[_as_slice(h.act_adr)])
                            for h in self.handles]
         self._imu_spans = [(i, h.accel_adr, h.accel_adr + 13) for i, h in enumerate(self.handles)]
+        # MuJoCo's warning counters (per mjtWarning); an auto-reset after a bad state zeroes
+        # them, so each control period adds what they gained since the last one.
+        self._warning_number = self.data.warning.number
+        self.warning_counts = np.zeros(len(self._warning_number), dtype=np.int64)
+        self._warning_seen = self._warning_number.tobytes()
         self.reset()
 
     def _handles(self, insect: Cockroach) -> InsectHandles:
@@ -171,6 +176,8 @@ class PhysicsWorld:
     def reset(self) -> None:
         """Put every insect at its placement in the home posture, standing still."""
         mujoco.mj_resetData(self.model, self.data)
+        self.warning_counts[:] = 0
+        self._warning_seen = self._warning_number.tobytes()
         for insect, placement, h, cpg in zip(self.insects, self.placements, self.handles,
                                              self.cpgs, strict=True):
             ground = self.arena.ground_height_m(placement.x_m, placement.y_m)
@@ -250,6 +257,22 @@ class PhysicsWorld:
             # Sensors are evaluated inside mj_step for the state it started from.
             for i, a, b in spans:
                 block[i, k] = sensordata[a:b]
+        if self._warning_number.tobytes() != self._warning_seen:
+            self._count_warnings()
+
+    def _count_warnings(self) -> None:
+        now = self._warning_number
+        before = np.frombuffer(self._warning_seen, dtype=now.dtype)
+        self.warning_counts += np.where(now >= before, now - before, now)  # lower: a reset
+        self._warning_seen = now.tobytes()
+
+    def mujoco_warnings(self) -> dict:
+        """MuJoCo's warnings since the world was reset, counted at each control period:
+        ``by_type`` (mjtWarning name, e.g. ``mjWARN_CNSTRFULL`` -> count, those that occurred)
+        and ``total``."""
+        by_type = {mujoco.mjtWarning(i).name: int(n)
+                   for i, n in enumerate(self.warning_counts) if n}
+        return {"by_type": by_type, "total": int(self.warning_counts.sum())}
 
 
 @dataclasses.dataclass(frozen=True)
