@@ -315,7 +315,9 @@ class HumanSearch:
                 self._event(obs.t_s, "phase1_leg_abandoned", destination_m=list(dest),
                             distance_m=round(distance, 3))
                 self._new_phase1()
-        return self.phase1.step(dataclasses.replace(obs, tracking=pose))
+        if obs.tracking is not pose:  # a copy only when the pose is the explorer's own estimate
+            obs = dataclasses.replace(obs, tracking=pose)
+        return self.phase1.step(obs)
 
     def _update_pose(self, obs: Observation) -> TrackingPose | None:
         self.estimator.update(obs.imu)
