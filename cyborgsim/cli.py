@@ -403,7 +403,7 @@ def _run_bench(args: argparse.Namespace) -> dict:
                    **bench.bench_composer(control_steps=steps // 3),
                    **bench.bench_ideal_imu(),
                    **bench.bench_kinematic(0.25 if args.quick else 1.0),
-                   **bench.bench_sensor_loops(2 if args.quick else 3, 30.0 if args.quick else 60.0)}
+                   **bench.bench_sensor_loops(3 if args.quick else 5, 30.0 if args.quick else 60.0)}
         estimators = bench_estimators(5000 if args.quick else 20000)
         summary["estimators"] = estimators
         updates = [v for k, v in estimators.items() if "update_us" in v]

@@ -157,24 +157,24 @@ def bench_kinematic(hours: float = 1.0) -> dict:
 
 def _scenario_loop_rtf(name: str) -> float:
     """Real-time factor of a scenario's loop as ``run_scenario`` steps it (the simulation and
-    the true pose per control period; set-up excluded), on the wall clock."""
+    the true pose per control period; set-up excluded), on this process's CPU time."""
     from cyborgsim.runs.backpacks import build_simulation
     from cyborgsim.scenario.loader import load
 
     scenario = load(name)
     sim = build_simulation(scenario)
     n_steps = round(scenario.duration_s / sim.world.control_timestep_s)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(n_steps):
         sim.step()
         for i in range(sim.n_insects):
             sim.true_pose(i)
-    return n_steps * sim.world.control_timestep_s / (time.perf_counter() - t0)
+    return n_steps * sim.world.control_timestep_s / (time.process_time() - t0)
 
 
 def _full_loop_and_raw_sps(simulated_s: float) -> tuple[float, float, float]:
-    """Physics steps/s of the indoor search's full loop (brain, physics, MEMS IMU model,
-    camera at 1 Hz, tracking, the explorer) over its first ``simulated_s`` s, and of a bare
+    """Physics steps per CPU second of the indoor search's full loop (brain, physics, MEMS IMU
+    model, camera at 1 Hz, tracking, the explorer) over its first ``simulated_s`` s, and of a bare
     ``mj_step`` loop replaying its actuator commands in the same world; and the physics
     timestep (s)."""
     import dataclasses
@@ -189,25 +189,26 @@ def _full_loop_and_raw_sps(simulated_s: float) -> tuple[float, float, float]:
     n_sub = sim.world.n_substeps
     ctrl_log = np.zeros((n_steps, sim.world.model.nu))
     ctrl = sim.world.data.ctrl
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for k in range(n_steps):
         sim.step()
         ctrl_log[k] = ctrl
-    full_sps = n_steps * n_sub / (time.perf_counter() - t0)
+    full_sps = n_steps * n_sub / (time.process_time() - t0)
     world = build_simulation(scenario).world  # the same settled start
     m, d = world.model, world.data
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for k in range(n_steps):
         d.ctrl[:] = ctrl_log[k]
         for _ in range(n_sub):
             mujoco.mj_step(m, d)
-    raw_sps = n_steps * n_sub / (time.perf_counter() - t0)
+    raw_sps = n_steps * n_sub / (time.process_time() - t0)
     return full_sps, raw_sps, world.physics_timestep_s
 
 
 def bench_sensor_loops(repeats: int = 3, search_s: float = 60.0) -> dict:
-    """The loop with its sensors against its bare baseline, best of ``repeats`` (each pair
-    timed in turn, so both see the same machine load):
+    """The loop with its sensors against its bare baseline on CPU time (``process_time``: the
+    other work of a shared machine inflates the wall clock far more), best of ``repeats``,
+    each pair timed in turn:
 
     - ``thermal_view_over_walk_rtf_ratio``: real-time factor of ``scenario thermal-view``
       (camera at 2 Hz) over that of ``scenario walk`` (no camera), each on its whole run;
@@ -223,12 +224,12 @@ def bench_sensor_loops(repeats: int = 3, search_s: float = 60.0) -> dict:
         full.append(full_sps)
         raw.append(raw_sps)
     return {
-        "walk_real_time_factor": max(walk),
-        "thermal_view_real_time_factor": max(view),
+        "walk_cpu_real_time_factor": max(walk),
+        "thermal_view_cpu_real_time_factor": max(view),
         "thermal_view_over_walk_rtf_ratio": max(view) / max(walk),
-        "indoor_full_loop_steps_per_s": max(full),
-        "indoor_mj_step_steps_per_s": max(raw),
-        "indoor_full_loop_real_time_factor": max(full) * timestep_s,
+        "indoor_full_loop_steps_per_cpu_s": max(full),
+        "indoor_mj_step_steps_per_cpu_s": max(raw),
+        "indoor_full_loop_cpu_real_time_factor": max(full) * timestep_s,
         "full_loop_over_mj_step_ratio": max(full) / max(raw),
-        "sensor_loops_method": f"best of {repeats}; indoor: its first {search_s:g} s",
+        "sensor_loops_method": f"CPU time, best of {repeats}; indoor: its first {search_s:g} s",
     }
