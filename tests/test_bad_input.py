@@ -282,6 +282,12 @@ CASES = [
          ["study", "search", "--scenario", "walk", "--out", "{tmp}/out"], 2,
          ("study search: --scenario walk is not a search scenario",
           "no insect has controller kind 'search'")),
+    # issue 26 items 3, 5 (several people: tests/test_run_summaries.py)
+    Case("two-searchers", {"s.toml": _with(
+        ('drive = "cpg"', 'camera = true\n[insects.controller]\nkind = "search"'),
+        extra=SECOND_INSECT.format(x=0.3) + 'camera = true\n[insects.controller]\n'
+        'kind = "search"\n' + PERSON.replace("x_m = 0.0", "x_m = 0.4"))}, SCEN, 2,
+         ("s.toml", "insects[1].controller.kind", "only one insect may search")),
 ]
 
 
