@@ -7,7 +7,6 @@ import dataclasses
 import importlib
 import json
 import sys
-import tempfile
 import textwrap
 from collections.abc import Callable
 from pathlib import Path
@@ -15,7 +14,13 @@ from typing import NoReturn
 
 from cyborgsim.constants import SCENARIO_DIR
 from cyborgsim.runs import interrupts
-from cyborgsim.runs.outputs import default_out_dir, resumable_output, staged_output, write_json
+from cyborgsim.runs.outputs import (
+    check_out,
+    default_out_dir,
+    resumable_output,
+    staged_output,
+    write_json,
+)
 from cyborgsim.schema import ScenarioError, one_line
 
 SEED_MAX = 2**31 - 1  # as a scenario's seed and cohort_seed
@@ -212,19 +217,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _check_out(out: Path) -> None:
-    """Refuse an --out that is a file, or lies where nothing can be written."""
-    if out.exists() and not out.is_dir():
-        raise ScenarioError(f"--out {out}: exists and is not a folder")
-    parent = out.parent
-    while not parent.exists():
-        parent = parent.parent
-    try:  # os.access is no proof (root, read-only mounts, /proc): try writing there
-        if not parent.is_dir():
-            raise NotADirectoryError
-        tempfile.TemporaryFile(dir=parent).close()
-    except OSError:
-        raise ScenarioError(f"--out {out}: cannot create it ({parent} is not a writable "
-                            f"folder)") from None
+    """Refuse an --out that cannot be a new output folder (cyborgsim.runs.outputs.check_out)."""
+    check_out(out)
 
 
 def _study_options(args: argparse.Namespace) -> dict[str, object]:
@@ -319,7 +313,8 @@ def _run_runner_study(args: argparse.Namespace, out: Path, o: dict[str, object])
         raise ScenarioError("--workers applies to the embedded cluster only; the cluster at "
                             "--scheduler has the workers it was started with")
     runner = RunnerConfig(workers=o["workers"], scheduler=o["scheduler"])
-    with resumable_output(out, f"study {args.name}") as stage:
+    shaping = {k: v for k, v in o.items() if k not in ("workers", "scheduler")}
+    with resumable_output(out, f"study {args.name}", shaping) as stage:
         if stage.resumed:
             print(f"resuming in {stage.path}", file=sys.stderr)
         if args.name == "natural":

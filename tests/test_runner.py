@@ -16,7 +16,13 @@ from pathlib import Path
 
 import pytest
 
-from cyborgsim.runs.outputs import OutputInUseError, OutputLock, resumable_output, staged_output
+from cyborgsim.runs.outputs import (
+    LOCK_TEXT,
+    OutputInUseError,
+    OutputLock,
+    resumable_output,
+    staged_output,
+)
 from cyborgsim.studies.runner import (
     RunnerConfig,
     RunnerError,
@@ -147,7 +153,7 @@ def test_two_runs_on_one_folder_are_refused_and_a_dead_runs_lock_is_taken_over(
     assert not lock_file.exists()
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True, check=True)
-    lock_file.write_text(dead.stdout)  # left by a run that was killed
+    lock_file.write_text(LOCK_TEXT.format(pid=int(dead.stdout)))  # left by a killed run
     assert run_trials(square, _trials(1), tmp_path, shared).recomputed == ["sq-000"]
     assert not lock_file.exists()
 

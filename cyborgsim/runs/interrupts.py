@@ -8,10 +8,15 @@ because a background job in a non-interactive shell inherits SIGINT ignored.
 Inside ``signals_deferred()`` (writing the outputs, renaming the output folder) a signal is
 only noted; the write completes, and the process still exits with the signal's code
 (``exit_code()``: 130 for SIGINT, 143 for SIGTERM, the shell convention 128 + signal number).
+Inside ``signals_held()`` (starting or stopping a Dask cluster) a signal is noted silently.
+``check()`` raises a signal's interrupt that was noted but never
+raised or that was swallowed (an exception raised inside a finalizer or a library's callback is
+printed and dropped): a checkpoint, so that a Ctrl-C at start-up is never lost.
 """
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import signal
 import sys
@@ -20,6 +25,7 @@ from types import FrameType
 
 _received: list[int] = []  # signals received, in order
 _deferring = 0  # depth of nested signals_deferred() blocks
+_holding = 0  # depth of nested signals_held() blocks
 
 
 class Terminated(KeyboardInterrupt):
@@ -37,8 +43,12 @@ def _handler(signum: int, frame: FrameType | None) -> None:
 
 def _stop(signum: int, frame: FrameType | None) -> None:
     if _deferring:
+        _cancel_retry()
         print(f"{signal.Signals(signum).name} received: finishing the output first",
               file=sys.stderr)
+        return
+    if _holding:  # raised when the block ends
+        _cancel_retry()
         return
     if frame is not None and frame.f_code.co_filename.startswith("<frozen importlib"):
         # An exception raised in the import system's lock callbacks is printed and ignored
@@ -46,7 +56,20 @@ def _stop(signum: int, frame: FrameType | None) -> None:
         _retry[:] = [signum]
         signal.setitimer(signal.ITIMER_REAL, RETRY_S)
         return
+    _cancel_retry()
+    _raise(signum)
+
+
+def _raise(signum: int) -> None:
     raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+def _cancel_retry() -> None:
+    """Disarm the retry timer: a SIGALRM left pending would kill the process (exit 142) once
+    the interpreter, exiting, has put SIGALRM back to its default action."""
+    if _retry:
+        _retry.clear()
+        signal.setitimer(signal.ITIMER_REAL, 0)
 
 
 def _alarm(signum: int, frame: FrameType | None) -> None:
@@ -61,7 +84,8 @@ def install() -> None:
     cyborgsim`` installs them before its imports, and the CLI's ``main`` again)."""
     if signal.getsignal(signal.SIGINT) is not _handler:
         _received.clear()
-        _retry.clear()
+        _cancel_retry()
+        atexit.register(_cancel_retry)
     signal.signal(signal.SIGINT, _handler)
     signal.signal(signal.SIGTERM, _handler)
     signal.signal(signal.SIGALRM, _alarm)
@@ -76,6 +100,28 @@ def signals_deferred() -> Iterator[None]:
         yield
     finally:
         _deferring -= 1
+
+
+@contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """While inside, SIGINT and SIGTERM are noted silently, for ``check()`` to raise after the
+    block: for a step that must not be cut in half, such as starting or stopping a Dask
+    cluster (cut, it leaves its processes behind)."""
+    global _holding
+    _holding += 1
+    try:
+        yield
+    finally:
+        _holding -= 1
+
+
+def check() -> None:
+    """Raise the interrupt of a signal received since ``install()`` (a checkpoint: the signal's
+    KeyboardInterrupt may have been swallowed where it was raised). Nothing unless the
+    handlers are installed, or inside ``signals_deferred()`` and ``signals_held()``."""
+    if _received and signal.getsignal(signal.SIGINT) is _handler and not (_holding
+                                                                          or _deferring):
+        _raise(_received[0])
 
 
 def exit_code(default: int = 130) -> int:

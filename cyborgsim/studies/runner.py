@@ -43,6 +43,7 @@ import warnings
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
+from cyborgsim.runs import interrupts
 from cyborgsim.runs.outputs import OutputLock, sigterm_as_interrupt
 from cyborgsim.schema import ScenarioError
 
@@ -127,6 +128,7 @@ def run_trials(fn: Callable[[dict], dict], trials: Sequence[Trial], trial_dir: P
     with OutputLock(trial_dir), sigterm_as_interrupt():
         out = TrialResults({}, False, [], [], scheduler=config.scheduler or "local")
         try:
+            interrupts.check()  # a Ctrl-C at start-up may have been swallowed on the way here
             pending = _reuse_finished(trials, trial_dir, function, out)
             if pending:
                 _compute(fn, pending, trial_dir, function, config, out,
@@ -263,6 +265,7 @@ def _compute(fn: Callable[[dict], dict], pending: list[Trial], trial_dir: Path, 
                    for t in pending}
         try:
             for future in as_completed(futures, loop=client.loop):
+                interrupts.check()
                 trial = futures[future]
                 text, seconds = future.result()
                 result = json.loads(text)
@@ -299,17 +302,24 @@ def _client(config: RunnerConfig, pending: int) -> Iterator[tuple[object, int]]:
                 client.close()
             return
         workers = min(config.workers or len(os.sched_getaffinity(0)), pending)
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR,
-                               preload=[__name__])
+        # A signal while the cluster starts or stops is noted and raised after (check()):
+        # cutting either half-way leaves worker processes and threads behind.
+        with interrupts.signals_held():
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.ERROR,
+                                   preload=[__name__])
         try:
-            client = Client(cluster, set_as_default=False)
+            with interrupts.signals_held():
+                client = Client(cluster, set_as_default=False)
             try:
+                interrupts.check()
                 yield client, workers
             finally:
-                client.close()
+                with interrupts.signals_held():
+                    client.close()
         finally:
-            cluster.close()
+            with interrupts.signals_held():
+                cluster.close()
 
 
 def dask_setup(worker: object) -> None:
