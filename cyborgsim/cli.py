@@ -209,7 +209,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--scenes", type=_number(int, 10, 1000000), default=5000,
                    help="training scenes, 2 frames each (default 5000)")
     p.add_argument("--install", action="store_true",
-                   help="also copy the model and manifest into controllers/data (shipped)")
+                   help="also make it the shipped model (controllers/data; the previous one "
+                        "kept as human_classifier.previous.*), only at >= 90 %% validation "
+                        "accuracy at 0.5-1.5 m, which needs --scenes >= 2500")
     p = sub.add_parser("bench", help="speed benchmarks; writes summary.json")
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
     p.add_argument("--quick", action="store_true", help="shorter runs (less precise)")

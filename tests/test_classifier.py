@@ -26,7 +26,14 @@ from controllers.classifier import (
     OnBoardHumanCheck,
     frame_features,
 )
-from cyborgsim.training.human_classifier import dataset_features, train_classifier
+from cyborgsim.training import human_classifier as training
+from cyborgsim.training.human_classifier import (
+    CANDIDATES,
+    DISTANCE_BANDS_M,
+    InstallRefusedError,
+    dataset_features,
+    train_classifier,
+)
 from cyborgsim.training.thermal_frames import generate_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -185,3 +192,64 @@ def test_on_board_module_imports_no_simulator_or_sklearn():
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                          text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def _fake_validation(accuracy: float, frames: int):
+    """Stands in for the candidates' fit and validation (minutes on real data)."""
+    def validate(x, y, distance, is_val, seed):
+        return {c.name: {"hidden_layers": list(c.hidden), "parameters": 10 + i,
+                         "accuracy": accuracy,
+                         "accuracy_by_band": dict.fromkeys(DISTANCE_BANDS_M, accuracy),
+                         "band_frames": dict.fromkeys(DISTANCE_BANDS_M, frames)}
+                for i, c in enumerate(CANDIDATES)}
+    return validate
+
+
+def _old_data_dir(tmp_path: Path) -> tuple[Path, dict[str, bytes]]:
+    data = tmp_path / "data"
+    data.mkdir()
+    for path in (DEFAULT_MODEL_PATH, DEFAULT_MANIFEST_PATH):
+        (data / path.name).write_bytes(path.read_bytes())
+    return data, {p.name: p.read_bytes() for p in data.iterdir()}
+
+
+def test_install_needs_enough_scenes_and_writes_nothing(tmp_path):
+    data, before = _old_data_dir(tmp_path)
+    with pytest.raises(InstallRefusedError, match="--install needs --scenes >= 2500"):
+        train_classifier(tmp_path / "out", n_scenes=10, install=True, data_dir=data)
+    assert {p.name: p.read_bytes() for p in data.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["data"]
+
+
+@pytest.mark.parametrize(("accuracy", "frames", "words"), [
+    (0.5, 400, "below the floor 0.90"), (0.99, 40, "40 validation frames")])
+def test_install_below_the_floor_is_refused_before_anything_is_written(
+        tmp_path, monkeypatch, small_set, accuracy, frames, words):
+    data, before = _old_data_dir(tmp_path)
+    monkeypatch.setattr(training, "INSTALL_MIN_SCENES", 8)
+    monkeypatch.setattr(training, "generate_dataset", lambda *a, **k: small_set)
+    monkeypatch.setattr(training, "_validate_candidates", _fake_validation(accuracy, frames))
+    with pytest.raises(InstallRefusedError, match=words):
+        train_classifier(tmp_path / "out", data_seed=3, n_scenes=8, install=True,
+                         data_dir=data)
+    assert {p.name: p.read_bytes() for p in data.iterdir()} == before
+    assert not list((tmp_path / "out").iterdir())
+
+
+@pytest.mark.filterwarnings("ignore:Stochastic Optimizer")
+def test_install_replaces_the_model_atomically_and_keeps_the_previous(
+        tmp_path, monkeypatch, small_set):
+    data, before = _old_data_dir(tmp_path)
+    monkeypatch.setattr(training, "INSTALL_MIN_SCENES", 8)
+    monkeypatch.setattr(training, "generate_dataset", lambda *a, **k: small_set)
+    monkeypatch.setattr(training, "_validate_candidates", _fake_validation(0.95, 400))
+    train_classifier(tmp_path / "out", data_seed=3, n_scenes=8, install=True, data_dir=data)
+    out = tmp_path / "out"
+    assert sorted(p.name for p in data.iterdir()) == [
+        "human_classifier.manifest.json", "human_classifier.npz",
+        "human_classifier.previous.manifest.json", "human_classifier.previous.npz"]
+    for name in (DEFAULT_MODEL_PATH.name, DEFAULT_MANIFEST_PATH.name):
+        assert (data / name).read_bytes() == (out / name).read_bytes()
+        assert (data / name.replace(".", ".previous.", 1)).read_bytes() == before[name]
+    assert json.loads((data / DEFAULT_MANIFEST_PATH.name).read_text())["data_seed"] == 3
+    HumanClassifier.load(data / DEFAULT_MODEL_PATH.name)

@@ -9,6 +9,11 @@
    is chosen (ties: the smaller one). The held-out study never feeds back into this.
 3. Refit the chosen design on all training frames and export it as plain arrays (npz) with a
    manifest; ``controllers.classifier`` reads them with numpy only.
+4. With ``install``: only a model that reaches the accuracy floor on the validation split
+   (:data:`INSTALL_MIN_ACCURACY` at 0.5-1.5 m, on at least :data:`INSTALL_MIN_BAND_FRAMES`
+   frames) replaces the shipped one, atomically, keeping the one it replaces beside it
+   (``human_classifier.previous.npz`` and its manifest); otherwise the run is refused
+   (:class:`InstallRefusedError`) before anything is written.
 
 scikit-learn is used for training only: it is the well-kept library for small models
 (OpenCV 5's pip wheels no longer have the ``ml`` module), and exporting an MLP's weights to
@@ -18,15 +23,19 @@ numpy keeps the backpack free of it.
 from __future__ import annotations
 
 import json
+import os
+import shutil
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 from controllers.classifier import (
+    DATA_DIR,
     DEFAULT_MANIFEST_PATH,
     DEFAULT_MODEL_PATH,
     FEATURE_NAMES,
@@ -35,6 +44,8 @@ from controllers.classifier import (
     HumanClassifier,
     frame_features,
 )
+from cyborgsim.runs.interrupts import signals_deferred
+from cyborgsim.schema import ScenarioError
 from cyborgsim.training.thermal_frames import TRAINING_RANGES, ThermalDataset, generate_dataset
 
 DEFAULT_DATA_SEED = 1
@@ -43,6 +54,17 @@ VALIDATION_SHARE = 0.2
 DISTANCE_BANDS_M: dict[str, tuple[float, float]] = {
     "0.5-1.5": (0.5, 1.5), "1.5-3": (1.5, 3.0), "3-5": (3.0, 5.0)}
 THRESHOLD = 0.5  # person when p >= 0.5: the classes are balanced and errors weigh the same
+# --install: the issue-13 goal at 0.5-1.5 m (above tests/test_classifier.py's 85 % bar for the
+# shipped model), on enough validation frames to tell it from chance (sd of 90 %: 1.7 % at 300).
+INSTALL_BAND = "0.5-1.5"
+INSTALL_MIN_ACCURACY = 0.90
+INSTALL_MIN_BAND_FRAMES = 300
+INSTALL_MIN_SCENES = 2500  # about 0.15 validation frames per scene fall in the band
+PREVIOUS_SUFFIX = ".previous"  # human_classifier.previous.npz: the model an install replaced
+
+
+class InstallRefusedError(ScenarioError):
+    """``--install`` of a model below the accuracy floor, or one that cannot show it."""
 
 
 @dataclass(frozen=True)
@@ -140,14 +162,98 @@ def _print_progress(label: str) -> Callable[[int, int, float], None]:
     return report
 
 
+def _validate_candidates(x: np.ndarray, y: np.ndarray, distance: np.ndarray,
+                         is_val: np.ndarray, seed: int) -> dict[str, dict]:
+    """Fit every candidate on the training part and score it on the validation part."""
+    validation = {}
+    for cand in CANDIDATES:
+        t0 = time.perf_counter()
+        clf = _train_candidate(cand, x[~is_val], y[~is_val], seed)
+        correct = (clf.probability_from_features(x[is_val]) >= THRESHOLD) == y[is_val]
+        validation[cand.name] = {
+            "hidden_layers": list(cand.hidden),
+            "l2": cand.l2,
+            "parameters": clf.n_parameters,
+            "accuracy": float(correct.mean()),
+            "accuracy_by_band": band_accuracy(correct, distance[is_val]),
+            "band_frames": {k: int(band_mask(distance[is_val], k).sum())
+                            for k in DISTANCE_BANDS_M},
+            "fit_s": time.perf_counter() - t0,
+        }
+        print(f"candidate {cand.name}: validation accuracy {correct.mean():.3f}, "
+              f"0.5-1.5 m {validation[cand.name]['accuracy_by_band']['0.5-1.5']}",
+              file=sys.stderr, flush=True)
+    return validation
+
+
+def _check_installable(name: str, scores: dict) -> None:
+    """Refuse (InstallRefusedError) a chosen design below the install floor."""
+    accuracy = scores["accuracy_by_band"][INSTALL_BAND]
+    frames = scores["band_frames"][INSTALL_BAND]
+    if frames < INSTALL_MIN_BAND_FRAMES:
+        raise InstallRefusedError(
+            f"--install refused: {frames} validation frames at {INSTALL_BAND} m cannot show "
+            f"the {INSTALL_MIN_ACCURACY:.0%} floor (at least {INSTALL_MIN_BAND_FRAMES}); "
+            "nothing was installed")
+    if accuracy < INSTALL_MIN_ACCURACY:
+        raise InstallRefusedError(
+            f"--install refused: {name} has validation accuracy {accuracy:.3f} at "
+            f"{INSTALL_BAND} m, below the floor {INSTALL_MIN_ACCURACY:.2f}; nothing was "
+            "installed")
+
+
+def install_model(model_file: Path, manifest: dict, data_dir: Path = DATA_DIR) -> None:
+    """Make ``model_file`` (with ``manifest``) the model in ``data_dir``: each file written
+    beside its final name and renamed over it (a Ctrl-C or SIGTERM meanwhile waits for the
+    end), the model and manifest it replaces kept as ``human_classifier.previous.npz`` and
+    ``human_classifier.previous.manifest.json``."""
+    data_dir = Path(data_dir)
+    data_dir.mkdir(parents=True, exist_ok=True)
+    model, manifest_path = data_dir / DEFAULT_MODEL_PATH.name, data_dir / DEFAULT_MANIFEST_PATH.name
+    moves: list[tuple[Path, Path]] = []  # (written beside, final name), renamed in this order
+    with signals_deferred():
+        try:
+            for current in (model, manifest_path):
+                if current.exists():
+                    previous = current.with_name(
+                        current.name.replace(".", PREVIOUS_SUFFIX + ".", 1))
+                    moves.append((_beside(previous, partial(shutil.copyfile, current)), previous))
+            moves.append((_beside(model, partial(shutil.copyfile, model_file)), model))
+            HumanClassifier.load(moves[-1][0])  # the copy reads back
+            text = json.dumps(manifest, indent=2)
+            moves.append((_beside(manifest_path, lambda temp: temp.write_text(text)),
+                          manifest_path))
+            for temp, final in moves:
+                os.replace(temp, final)
+        finally:
+            for temp, _ in moves:
+                temp.unlink(missing_ok=True)
+
+
+def _beside(final: Path, write: Callable[[Path], object]) -> Path:
+    """A hidden new file next to ``final``, written by ``write(path)`` and synced to disk."""
+    temp = final.with_name(f".{final.name}.{os.getpid()}.new")
+    write(temp)
+    with open(temp, "rb") as f:
+        os.fsync(f.fileno())
+    return temp
+
+
 def train_classifier(out_dir: Path, data_seed: int = DEFAULT_DATA_SEED,
-                     n_scenes: int = DEFAULT_TRAIN_SCENES, install: bool = False) -> dict:
+                     n_scenes: int = DEFAULT_TRAIN_SCENES, install: bool = False,
+                     data_dir: Path = DATA_DIR) -> dict:
     """Generate, validate the candidates, fit the chosen one on all frames, export.
 
     Writes ``human_classifier.npz``, ``human_classifier.manifest.json`` and
     ``summary.json`` (validation of every candidate, timings) to ``out_dir``; with
-    ``install`` also copies the model and manifest into ``controllers/data``.
+    ``install`` also makes them the model in ``data_dir`` (``install_model``), refused
+    (InstallRefusedError, before anything is written) below the install floor.
     """
+    if install and n_scenes < INSTALL_MIN_SCENES:
+        raise InstallRefusedError(
+            f"--install needs --scenes >= {INSTALL_MIN_SCENES} (given {n_scenes}): fewer "
+            f"cannot show the {INSTALL_MIN_ACCURACY:.0%} floor at {INSTALL_BAND} m; nothing "
+            "was installed")
     wall0, cpu0 = time.perf_counter(), time.process_time()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -161,24 +267,11 @@ def train_classifier(out_dir: Path, data_seed: int = DEFAULT_DATA_SEED,
     rng = np.random.default_rng(np.random.SeedSequence(data_seed, spawn_key=(17,)))
     val_scenes = rng.permutation(n_scenes)[: round(VALIDATION_SHARE * n_scenes)]
     is_val = np.isin(scenes, val_scenes)
-    validation = {}
-    for cand in CANDIDATES:
-        t0 = time.perf_counter()
-        clf = _train_candidate(cand, x[~is_val], y[~is_val], data_seed)
-        correct = (clf.probability_from_features(x[is_val]) >= THRESHOLD) == y[is_val]
-        validation[cand.name] = {
-            "hidden_layers": list(cand.hidden),
-            "l2": cand.l2,
-            "parameters": clf.n_parameters,
-            "accuracy": float(correct.mean()),
-            "accuracy_by_band": band_accuracy(correct, distance[is_val]),
-            "fit_s": time.perf_counter() - t0,
-        }
-        print(f"candidate {cand.name}: validation accuracy {correct.mean():.3f}, "
-              f"0.5-1.5 m {validation[cand.name]['accuracy_by_band']['0.5-1.5']}",
-              file=sys.stderr, flush=True)
+    validation = _validate_candidates(x, y, distance, is_val, data_seed)
     best = max(CANDIDATES, key=lambda c: (round(validation[c.name]["accuracy"], 3),
                                           -validation[c.name]["parameters"]))
+    if install:
+        _check_installable(best.name, validation[best.name])
     print(f"chosen: {best.name}; refitting on all {len(y)} frames", file=sys.stderr, flush=True)
     final = _train_candidate(best, x, y, data_seed)
     arrays = _arrays(final.feature_mean, final.feature_scale,
@@ -225,9 +318,7 @@ def train_classifier(out_dir: Path, data_seed: int = DEFAULT_DATA_SEED,
     }
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     if install:
-        DEFAULT_MODEL_PATH.parent.mkdir(parents=True, exist_ok=True)
-        DEFAULT_MODEL_PATH.write_bytes(model_path.read_bytes())
-        DEFAULT_MANIFEST_PATH.write_text(json.dumps(manifest, indent=2))
-        print(f"installed {DEFAULT_MODEL_PATH} and {DEFAULT_MANIFEST_PATH}", file=sys.stderr)
+        install_model(model_path, manifest, data_dir)
+        print(f"installed {model_path.name} and its manifest in {data_dir} (the previous ones "
+              f"kept as human_classifier{PREVIOUS_SUFFIX}.*)", file=sys.stderr)
     return summary
-
