@@ -47,20 +47,30 @@ def _stop(signum: int, frame: FrameType | None) -> None:
         print(f"{signal.Signals(signum).name} received: finishing the output first",
               file=sys.stderr)
         return
-    if _holding:  # raised when the block ends
+    if _holding:  # noted: check() raises it after the held step
         _cancel_retry()
         return
-    if frame is not None and frame.f_code.co_filename.startswith("<frozen importlib"):
-        # An exception raised in the import system's lock callbacks is printed and ignored
-        # ("Exception ignored in ..."): raise it a moment later, outside them.
+    if frame is not None and _swallows(frame):
         _retry[:] = [signum]
         signal.setitimer(signal.ITIMER_REAL, RETRY_S)
         return
-    _cancel_retry()
     _raise(signum)
 
 
+def _swallows(frame: FrameType) -> bool:
+    """Whether an exception raised in ``frame`` may be printed and dropped ("Exception ignored
+    in ..."): the import system's lock callbacks, weak-reference callbacks and finalizers, and
+    ``__del__``. A signal that arrives there is raised a moment later, outside them."""
+    code = frame.f_code
+    return (code.co_filename.startswith("<frozen importlib") or code.co_name == "__del__"
+            or code.co_filename.endswith(_WEAKREF_FILES))
+
+
+_WEAKREF_FILES = ("/weakref.py", "/_weakrefset.py")
+
+
 def _raise(signum: int) -> None:
+    _cancel_retry()  # raised now: a retry still pending would raise it again later
     raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
 
 
@@ -85,6 +95,7 @@ def install() -> None:
     if signal.getsignal(signal.SIGINT) is not _handler:
         _received.clear()
         _cancel_retry()
+        atexit.unregister(_cancel_retry)  # once, however often install() runs
         atexit.register(_cancel_retry)
     signal.signal(signal.SIGINT, _handler)
     signal.signal(signal.SIGTERM, _handler)

@@ -304,10 +304,14 @@ def _client(config: RunnerConfig, pending: int) -> Iterator[tuple[object, int]]:
         workers = min(config.workers or len(os.sched_getaffinity(0)), pending)
         # A signal while the cluster starts or stops is noted and raised after (check()):
         # cutting either half-way leaves worker processes and threads behind.
-        with interrupts.signals_held():
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.ERROR,
-                                   preload=[__name__])
+        try:
+            with interrupts.signals_held():
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, silence_logs=logging.ERROR,
+                                       preload=[__name__])
+        except Exception:
+            interrupts.check()  # a terminal's Ctrl-C also stopped a worker as it started
+            raise
         try:
             with interrupts.signals_held():
                 client = Client(cluster, set_as_default=False)

@@ -1,0 +1,99 @@
+"""Ctrl-C and SIGTERM at any moment: the retry timer never outlives the interrupt (no SIGALRM,
+exit 142), a signal noted while held or swallowed where it was raised is raised at the next
+checkpoint, and a runner study stopped at start-up ends within seconds with 130."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+from cyborgsim.constants import REPO_ROOT
+from cyborgsim.runs import interrupts
+
+
+@pytest.fixture
+def installed() -> None:
+    """The CLI's handlers, for the test; pytest's put back after."""
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM)}
+    interrupts.install()
+    yield
+    signal.setitimer(signal.ITIMER_REAL, 0)
+    for s, handler in saved.items():
+        signal.signal(s, handler)
+
+
+def _frame(filename: str, name: str = "cb") -> SimpleNamespace:
+    return SimpleNamespace(f_code=SimpleNamespace(co_filename=filename, co_name=name))
+
+
+@pytest.mark.parametrize("where", [("<frozen importlib._bootstrap>", "cb"),
+                                   ("/usr/lib/python3.11/_weakrefset.py", "_remove"),
+                                   ("/somewhere/module.py", "__del__")])
+def test_a_signal_where_it_would_be_swallowed_is_raised_later_and_the_timer_cancelled(
+        installed: None, where: tuple[str, str]) -> None:
+    interrupts._handler(signal.SIGINT, _frame(*where))  # noted, retried in RETRY_S
+    assert signal.getitimer(signal.ITIMER_REAL)[0] > 0
+    with pytest.raises(KeyboardInterrupt):
+        interrupts._handler(signal.SIGTERM, None)  # a second one, raised at once
+    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)  # no SIGALRM left to kill us
+    assert interrupts.exit_code() == 130
+
+
+def test_the_retry_raises_once_outside_and_leaves_no_timer(installed: None) -> None:
+    interrupts._handler(signal.SIGTERM, _frame("<frozen importlib._bootstrap>"))
+    with pytest.raises(interrupts.Terminated):
+        time.sleep(1.0)  # the SIGALRM retry arrives here, outside the import system
+    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
+    assert interrupts.exit_code() == 143
+
+
+def test_a_signal_while_held_is_raised_by_the_next_check(installed: None) -> None:
+    with interrupts.signals_held():
+        signal.raise_signal(signal.SIGINT)
+        interrupts.check()  # not inside the held step
+    with pytest.raises(KeyboardInterrupt):
+        interrupts.check()
+
+
+def test_check_does_nothing_without_the_handlers() -> None:
+    interrupts._received[:] = [signal.SIGINT]
+    try:
+        interrupts.check()  # pytest's handler: a signal of an earlier test is not this run's
+    finally:
+        interrupts._received.clear()
+
+
+STUDY = ["study", "strategies", "--trials", "2", "--hours", "0.01", "--workers", "1"]
+
+
+@pytest.mark.parametrize("after_partial_s", [None, 0.0, 0.5, 1.0])
+def test_ctrl_c_at_start_up_of_a_runner_study_ends_it_with_130(
+        tmp_path: Path, after_partial_s: float | None) -> None:
+    """SIGINT 0.1 s after the start (imports), or as the staging folder appears and while
+    the Dask cluster starts: exit 130 within seconds, never 142, no traceback."""
+    def ctrl_c_enabled() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "cyborgsim", *STUDY, "--out", str(out)],
+                            cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, preexec_fn=ctrl_c_enabled)
+    if after_partial_s is None:
+        time.sleep(0.1)
+    else:
+        deadline = time.monotonic() + 60
+        while not out.with_name("out.partial").exists() and proc.poll() is None \
+                and time.monotonic() < deadline:
+            time.sleep(0.01)
+        time.sleep(after_partial_s)
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=90)
+    assert proc.returncode == 130, err
+    assert time.monotonic() - sent < 30.0  # a hang guard for a loaded 2-core machine
+    assert "Traceback" not in err and "Exception ignored" not in err, err
