@@ -76,6 +76,7 @@ class Case:
     lock_held: bool = False  # another run holds {tmp}/out
     ignore_sigint: bool = False  # start it as a background job would be: SIGINT ignored
     after: str = ""  # wait for this progress line on stderr (a finished item) before signalling
+    links: tuple[tuple[str, str], ...] = ()  # symlinks to create: (name, target)
 
 
 CASES = [
@@ -242,6 +243,62 @@ CASES = [
          ["study", "imu2d", "--insects", "1", "--trials", "1", "--out", "{tmp}/out"], 130,
          ("interrupted",), signals=((0.0, signal.SIGINT),), kept=True,
          after="imu2d: 1/1 insects calibrated"),
+    # issue 26 (outputs, locks, install)
+    Case("user-file-named-like-the-lock", {"s.toml": BASE, "out.lock": "my notes\n"}, SCEN, 2,
+         ("out.lock", "not made by cyborgsim")),
+    Case("user-folder-named-like-the-lock", {"s.toml": BASE, "out.lock/notes.txt": "mine\n"},
+         SCEN, 2, ("out.lock", "not made by cyborgsim")),
+    Case("lock-name-is-a-symlink", {"s.toml": BASE, "mine.txt": "my data\n"}, SCEN, 2,
+         ("out.lock", "not made by cyborgsim"), links=(("out.lock", "mine.txt"),)),
+    Case("lock-name-is-a-dangling-symlink", {"s.toml": BASE}, SCEN, 2,
+         ("out.lock", "not made by cyborgsim"), links=(("out.lock", "nowhere.txt"),)),
+    Case("out-names-a-staging-folder", {"s.toml": BASE},
+         ["scenario", "{tmp}/s.toml", "--out", "{tmp}/run.partial"], 2,
+         ("--out", "run.partial", "names ending in .partial or .lock")),
+    Case("out-names-a-lock", {"s.toml": BASE},
+         ["scenario", "{tmp}/s.toml", "--out", "{tmp}/run.lock"], 2,
+         ("--out", "names ending in .partial or .lock")),
+    Case("out-inside-a-staging-folder",
+         {"s.toml": BASE, "run.partial/.cyborgsim-partial": '{"resumable": false}\n'},
+         ["scenario", "{tmp}/s.toml", "--out", "{tmp}/run.partial/mine"], 2,
+         ("--out", "inside", "the staging folder of a run")),
+    Case("out-inside-a-live-runs-output", {"s.toml": BASE},
+         ["scenario", "{tmp}/s.toml", "--out", "{tmp}/out/mine"], 2,
+         ("--out", "the output folder of a run still going"), lock_held=True),
+    Case("study-out-names-a-staging-folder", {},
+         ["study", "gait", "--out", "{tmp}/run.partial"], 2, ("names ending in .partial",)),
+    Case("train-out-names-a-staging-folder", {},
+         ["train", "classifier", "--out", "{tmp}/run.partial"], 2,
+         ("names ending in .partial",)),
+    Case("bench-out-names-a-lock", {}, ["bench", "--quick", "--out", "{tmp}/run.lock"], 2,
+         ("names ending in .partial or .lock",)),
+    Case("out-is-root", {"s.toml": BASE}, ["scenario", "{tmp}/s.toml", "--out", "/"], 2,
+         ("--out '/'", "name a new folder")),
+    Case("out-is-empty", {"s.toml": BASE}, ["scenario", "{tmp}/s.toml", "--out", ""], 2,
+         ("--out", "name a new folder")),
+    Case("out-is-dot", {"s.toml": BASE}, ["scenario", "{tmp}/s.toml", "--out", "."], 2,
+         ("--out '.'", "name a new folder")),
+    Case("out-is-dot-dot", {"s.toml": BASE}, ["scenario", "{tmp}/s.toml", "--out", ".."], 2,
+         ("--out '..'", "name a new folder")),
+    Case("install-a-coin-flip", {},
+         ["train", "classifier", "--scenes", "10", "--install", "--out", "{tmp}/out"], 2,
+         ("--install needs --scenes >= 2500", "nothing was installed")),
+    Case("resume-with-other-options",
+         {"out.partial/.cyborgsim-partial": json.dumps(
+             {"resumable": True, "kind": "study search",
+              "options": {"seed": 0, "trials": 20, "scenario": "indoor"}}),
+          "out.partial/trials/seed-0.json": "{}"},
+         ["study", "search", "--trials", "3", "--out", "{tmp}/out"], 2,
+         ("holds an unfinished 'study search' run made with --trials 20 (given: 3)",)),
+    Case("resume-another-study",
+         {"out.partial/.cyborgsim-partial": json.dumps(
+             {"resumable": True, "kind": "study natural", "options": {}}),
+          "out.partial/trials/a.json": "{}"},
+         ["study", "search", "--out", "{tmp}/out"], 2,
+         ("holds an unfinished 'study natural' run, not 'study search'",)),
+    Case("runner-study-sigint-at-start-up", {},
+         ["study", "strategies", "--trials", "2", "--hours", "0.01", "--workers", "1", "--out",
+          "{tmp}/out"], 130, ("interrupted",), signals=((0.0, signal.SIGINT),)),
 ]
 
 
@@ -296,6 +353,9 @@ def test_bad_input_and_interruptions(case: Case, tmp_path: Path, capsys,
             path.write_bytes(content)
         else:
             path.write_text(content)
+    for name, target in case.links:
+        (tmp_path / name).symlink_to(target)
+    user_lock = os.path.lexists(tmp_path / "out.lock")
     args = [a.replace("{tmp}", str(tmp_path)) for a in case.args]
     with OutputLock(tmp_path / "out") if case.lock_held else contextlib.nullcontext():
         before = _tree(tmp_path)
@@ -316,7 +376,7 @@ def test_bad_input_and_interruptions(case: Case, tmp_path: Path, capsys,
         assert summary["interrupted"] is True
         after = {k: v for k, v in after.items() if not k.startswith("out/")}
     assert after == before, "left behind: " + ", ".join(sorted(set(after) - set(before)))
-    assert case.lock_held or not (tmp_path / "out.lock").exists()
+    assert case.lock_held or os.path.lexists(tmp_path / "out.lock") == user_lock  # none of ours
 
 
 @pytest.fixture
