@@ -172,6 +172,49 @@ def test_a_partial_folder_this_run_did_not_make_is_never_deleted(tmp_path: Path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["study.partial"]
 
 
+@pytest.mark.parametrize("kind", ["file", "symlink", "folder"])
+def test_a_lock_name_that_is_not_our_lock_is_never_written_or_removed(tmp_path: Path,
+                                                                      kind: str) -> None:
+    lock = tmp_path / "study.lock"
+    (tmp_path / "mine.txt").write_text("my data\n")
+    if kind == "file":
+        lock.write_text("my notes\n")
+    elif kind == "symlink":
+        lock.symlink_to("mine.txt")
+    else:
+        lock.mkdir()
+    with pytest.raises(FileExistsError, match="not made by cyborgsim"), \
+            staged_output(tmp_path / "study"):
+        pass
+    assert (tmp_path / "mine.txt").read_text() == "my data\n"
+    assert kind != "file" or lock.read_text() == "my notes\n"
+    assert lock.is_symlink() == (kind == "symlink") and lock.is_dir() == (kind == "folder")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.txt", "study.lock"]
+
+
+def test_a_lock_holds_our_pid_and_release_removes_only_it(tmp_path: Path) -> None:
+    lock = OutputLock(tmp_path / "study").acquire()
+    assert lock.path.read_text() == LOCK_TEXT.format(pid=os.getpid())
+    lock.path.unlink()
+    lock.path.write_text("a user's file put there meanwhile\n")
+    lock.release()
+    assert lock.path.read_text() == "a user's file put there meanwhile\n"
+
+
+def test_resuming_with_other_options_is_refused(tmp_path: Path) -> None:
+    out = tmp_path / "study"
+    indoor = {"scenario": "indoor", "trials": 2, "seed": 0}
+    with resumable_output(out, "study search", indoor) as stage:
+        (stage.path / "trials").mkdir()
+        (stage.path / "trials" / "a.json").write_text("{}")
+    with pytest.raises(FileExistsError, match=r"made with --scenario 'indoor' \(given: 'walk'\)"), \
+            resumable_output(out, "study search", {**indoor, "scenario": "walk"}):
+        pass
+    with resumable_output(out, "study search", indoor) as stage:
+        assert stage.resumed and (stage.path / "trials" / "a.json").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["study.partial"]
+
+
 def test_resumable_output_keeps_trials_until_finished(tmp_path: Path) -> None:
     out = tmp_path / "study"
     with resumable_output(out, "study natural") as stage:
