@@ -20,6 +20,7 @@ from cyborgsim.runs.outputs import (
     LOCK_TEXT,
     OutputInUseError,
     OutputLock,
+    default_out_dir,
     resumable_output,
     staged_output,
 )
@@ -213,6 +214,12 @@ def test_resuming_with_other_options_is_refused(tmp_path: Path) -> None:
     with resumable_output(out, "study search", indoor) as stage:
         assert stage.resumed and (stage.path / "trials" / "a.json").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["study.partial"]
+
+
+def test_the_default_output_folder_stays_in_runs() -> None:
+    for kind in ("scenario-../../escaped", "scenario-/tmp/x", "..", "study natural"):
+        out = default_out_dir(kind)
+        assert out.parent == ROOT / "runs" and "/" not in out.name and out.name[0] != "."
 
 
 def test_resumable_output_keeps_trials_until_finished(tmp_path: Path) -> None:

@@ -52,13 +52,16 @@ run() {  # run ARGS...: the CLI in $C (T seconds at most), then its exit code an
     local t0=$SECONDS
     (cd "$C" && timeout "${T:-120}" "$PY" -m cyborgsim "$@") >"$C/.stdout" 2>"$C/.stderr"
     local rc=$?
-    local first
-    first=$(grep -m1 -v '^[[:space:]]*$' "$C/.stderr")
+    local first last
+    first=$(messages "$C/.stderr" | head -1)
+    last=$(messages "$C/.stderr" | tail -1)
     echo "exit $rc after $((SECONDS - t0)) s${T:+ (limit $T s)}"
     echo "stderr: ${first:-<none>}"
-    if [[ $first == Traceback* || $first == Exception* ]]; then
-        echo "  last: $(grep -v '^[[:space:]]*$' "$C/.stderr" | tail -1)"
-    fi
+    if [ "$last" != "$first" ]; then echo "  last stderr line: $last"; fi
+}
+
+messages() {  # messages FILE: its non-empty lines, progress bars left out
+    tr '\r' '\n' <"$1" | grep -v '^[[:space:]]*$' | grep -v '[0-9]%|' | cut -c1-300
 }
 
 show() {  # show NAME...: what each user's file or folder in $C is now
@@ -86,7 +89,7 @@ background() {  # background ARGS...: start a run in $C, in the background ($BG)
 stop_background() {  # Ctrl-C to the background run; its exit code
     kill -INT "$BG"
     wait "$BG"
-    echo "background run stopped with Ctrl-C: exit $? ($(grep -v '^[[:space:]]*$' "$C/.bg-stderr" | tail -1))"
+    echo "background run stopped with Ctrl-C: exit $? ($(messages "$C/.bg-stderr" | tail -1))"
     BG=""
 }
 
@@ -125,6 +128,7 @@ sleep 1
 run scenario s.toml --out X.partial
 stop_background
 show X X.partial X.partial.partial
+echo "  X/summary.json (B wrote a 0.05 s walk, A an interrupted one): $(grep -o '"duration_s": [0-9.e-]*\|"interrupted": [a-z]*' "$C/X/summary.json" 2>/dev/null | tr '\n' ' ')"
 start 2b "run A --out X is going; run B --out X.partial/sub and --out X.lock and --out X/sub"
 background scenario long.toml --out X
 wait_for "$C/X.partial"
@@ -139,6 +143,11 @@ wait_for "$C/X.partial"
 T=60 run train classifier --scenes 10 --out X.partial
 stop_background
 show X X.partial
+
+start 2d "a scenario whose name climbs out of runs/ (no --out: the default folder)"
+printf 'name = "x/../../../escaped"\n%s' "$SHORT" >"$C/climb.toml"
+run scenario climb.toml
+echo "  written: $(cd "$WORK" && find . -name 'summary.json' -path '*escaped*' | tr '\n' ' ')"
 
 echo
 echo "### 4. Ctrl-C at start-up of study search (runner study)"
@@ -156,7 +165,7 @@ for d in 0.3 1.0 2.0 3.0; do
     kill "$guard" 2>/dev/null; wait "$guard" 2>/dev/null
     echo "\$ python -m cyborgsim study search --trials 2 --workers 1 --out S  (SIGINT at $d s)"
     echo "exit $rc after $(echo "$(date +%s.%N) - $t0" | bc | cut -c1-5) s"
-    echo "stderr: $(grep -m1 -v '^[[:space:]]*$' "$C/.stderr")"
+    echo "stderr: $(messages "$C/.stderr" | head -1)"
     echo "  tracebacks / ignored exceptions: $(grep -c 'Traceback\|Exception ignored' "$C/.stderr")"
 done
 

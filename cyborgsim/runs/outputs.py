@@ -27,9 +27,11 @@ from cyborgsim.schema import ScenarioError
 
 
 def default_out_dir(kind: str) -> Path:
-    """A new folder under runs/ named after what runs and when (UTC)."""
+    """A new folder under runs/ named after what runs (``kind``, e.g. a scenario's name: any
+    character but letters, digits, '.', '_' and '-' becomes '_', so it stays in runs/) and
+    when (UTC)."""
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%d-%H%M%S-%f")
-    return REPO_ROOT / "runs" / f"{kind}-{stamp}"
+    return REPO_ROOT / "runs" / (re.sub(r"[^A-Za-z0-9._-]", "_", kind).lstrip(".") + f"-{stamp}")
 
 
 class OutputInUseError(FileExistsError):
