@@ -9,9 +9,9 @@ Inside ``signals_deferred()`` (writing the outputs, renaming the output folder) 
 only noted; the write completes, and the process still exits with the signal's code
 (``exit_code()``: 130 for SIGINT, 143 for SIGTERM, the shell convention 128 + signal number).
 Inside ``signals_held()`` (starting or stopping a Dask cluster) a signal is noted silently.
-``check()`` raises a signal's interrupt that was noted but never
-raised or that was swallowed (an exception raised inside a finalizer or a library's callback is
-printed and dropped): a checkpoint, so that a Ctrl-C at start-up is never lost.
+``check()`` raises the interrupt of a signal that was noted but never raised, or that was
+swallowed (an exception raised inside a finalizer or a library's callback is printed and
+dropped): a checkpoint, so that a Ctrl-C at start-up is never lost.
 """
 
 from __future__ import annotations
@@ -32,8 +32,9 @@ class Terminated(KeyboardInterrupt):
     """Raised by SIGTERM: handled like Ctrl-C, reported with exit code 143."""
 
 
-_retry: list[int] = []  # a signal to raise again shortly (it came inside the import system)
+_retry: list[int] = []  # a signal to raise again shortly (it came where it would be swallowed)
 RETRY_S = 0.02
+_WEAKREF_FILES = ("/weakref.py", "/_weakrefset.py")  # weak-reference callbacks live there
 
 
 def _handler(signum: int, frame: FrameType | None) -> None:
@@ -64,9 +65,6 @@ def _swallows(frame: FrameType) -> bool:
     code = frame.f_code
     return (code.co_filename.startswith("<frozen importlib") or code.co_name == "__del__"
             or code.co_filename.endswith(_WEAKREF_FILES))
-
-
-_WEAKREF_FILES = ("/weakref.py", "/_weakrefset.py")
 
 
 def _raise(signum: int) -> None:
