@@ -7,6 +7,6 @@ try:
     from cyborgsim.cli import main
 except KeyboardInterrupt:  # stopped while starting: nothing was recorded
     print("interrupted", file=sys.stderr)
-    sys.exit(interrupts.exit_code())
+    interrupts.exit_with(interrupts.exit_code())
 
-sys.exit(main())
+interrupts.exit_with(main())

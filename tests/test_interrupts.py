@@ -72,28 +72,51 @@ def test_check_does_nothing_without_the_handlers() -> None:
 STUDY = ["study", "strategies", "--trials", "2", "--hours", "0.01", "--workers", "1"]
 
 
+def _handlers_installed(pid: int) -> bool:
+    """Whether the process catches SIGALRM, as only ``interrupts.install()`` makes it (before
+    that, a Ctrl-C meets Python's own handler, as in any Python program)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    caught = int(next(ln for ln in status.splitlines() if ln.startswith("SigCgt:")).split()[1],
+                 16)
+    return bool(caught >> (signal.SIGALRM - 1) & 1)
+
+
 @pytest.mark.parametrize("after_partial_s", [None, 0.0, 0.5, 1.0])
 def test_ctrl_c_at_start_up_of_a_runner_study_ends_it_with_130(
         tmp_path: Path, after_partial_s: float | None) -> None:
-    """SIGINT 0.1 s after the start (imports), or as the staging folder appears and while
-    the Dask cluster starts: exit 130 within seconds, never 142, no traceback."""
+    """SIGINT as soon as the handlers are installed (the imports follow), or as the staging
+    folder appears and while the Dask cluster starts: exit 130 within seconds, never 142, no
+    traceback."""
     def ctrl_c_enabled() -> None:
         signal.signal(signal.SIGINT, signal.SIG_DFL)
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "cyborgsim", *STUDY, "--out", str(out)],
                             cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, preexec_fn=ctrl_c_enabled)
-    if after_partial_s is None:
-        time.sleep(0.1)
-    else:
-        deadline = time.monotonic() + 60
-        while not out.with_name("out.partial").exists() and proc.poll() is None \
-                and time.monotonic() < deadline:
-            time.sleep(0.01)
-        time.sleep(after_partial_s)
+    deadline = time.monotonic() + 60
+    while not (_handlers_installed(proc.pid) if after_partial_s is None
+               else out.with_name("out.partial").exists()) and proc.poll() is None \
+            and time.monotonic() < deadline:
+        time.sleep(0.002)
+    time.sleep(after_partial_s or 0.0)
     sent = time.monotonic()
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=90)
     assert proc.returncode == 130, err
     assert time.monotonic() - sent < 30.0  # a hang guard for a loaded 2-core machine
     assert "Traceback" not in err and "Exception ignored" not in err, err
+
+
+def test_the_exit_code_survives_a_keyboard_interrupt_caught_after_an_exec(tmp_path: Path) -> None:
+    """``python -m``: a KeyboardInterrupt that once escaped an exec of a string (as one raised
+    while dataclasses build their methods does) must not turn exit 143 into death by SIGINT."""
+    (tmp_path / "stopped.py").write_text(
+        "from cyborgsim.runs import interrupts\n"
+        "try:\n    exec('raise KeyboardInterrupt')\nexcept KeyboardInterrupt:\n    pass\n"
+        "interrupts.exit_with(143)\n")
+    done = subprocess.run([sys.executable, "-m", "stopped"], cwd=tmp_path, timeout=60,
+                          env={"PYTHONPATH": str(REPO_ROOT), "PATH": "/usr/bin:/bin"})
+    assert done.returncode == 143

@@ -22,6 +22,7 @@ import signal
 import sys
 from collections.abc import Iterator
 from types import FrameType
+from typing import NoReturn
 
 _received: list[int] = []  # signals received, in order
 _deferring = 0  # depth of nested signals_deferred() blocks
@@ -131,6 +132,15 @@ def check() -> None:
     if _received and signal.getsignal(signal.SIGINT) is _handler and not (_holding
                                                                           or _deferring):
         _raise(_received[0])
+
+
+def exit_with(code: int) -> NoReturn:
+    """``sys.exit(code)``, with ``code`` kept. CPython (3.11) remembers a KeyboardInterrupt that
+    escaped any ``exec`` of a string (dataclasses build their methods so), even one caught
+    later, and ends a ``python -m`` run by SIGINT (-2, shown as 130 even after SIGTERM) instead
+    of its exit code; the next ``exec`` of a string forgets it."""
+    exec("None")  # forget it
+    sys.exit(code)
 
 
 def exit_code(default: int = 130) -> int:
