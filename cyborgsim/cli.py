@@ -6,14 +6,19 @@ import argparse
 import dataclasses
 import json
 import sys
-import tempfile
 import textwrap
 from pathlib import Path
 from typing import NoReturn
 
 from cyborgsim.constants import SCENARIO_DIR
 from cyborgsim.runs import interrupts
-from cyborgsim.runs.outputs import default_out_dir, resumable_output, staged_output, write_json
+from cyborgsim.runs.outputs import (
+    check_out,
+    default_out_dir,
+    resumable_output,
+    staged_output,
+    write_json,
+)
 from cyborgsim.schema import ScenarioError, one_line
 from cyborgsim.studies.record import SEED_MAX, Option, Study, number
 from cyborgsim.studies.registry import STUDIES
@@ -124,7 +129,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--scenes", type=number(int, 10, 1000000), default=5000,
                    help="training scenes, 2 frames each (default 5000)")
     p.add_argument("--install", action="store_true",
-                   help="also copy the model and manifest into controllers/data (shipped)")
+                   help="also make it the shipped model (controllers/data; the previous one "
+                        "kept as human_classifier.previous.*), only at >= 90 %% validation "
+                        "accuracy at 0.5-1.5 m, which needs --scenes >= 2500")
     p = sub.add_parser("bench", help="speed benchmarks; writes summary.json")
     p.add_argument("--out", type=Path, help="output folder (default: a new one under runs/)")
     p.add_argument("--quick", action="store_true", help="shorter runs (less precise)")
@@ -132,19 +139,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _check_out(out: Path) -> None:
-    """Refuse an --out that is a file, or lies where nothing can be written."""
-    if out.exists() and not out.is_dir():
-        raise ScenarioError(f"--out {out}: exists and is not a folder")
-    parent = out.parent
-    while not parent.exists():
-        parent = parent.parent
-    try:  # os.access is no proof (root, read-only mounts, /proc): try writing there
-        if not parent.is_dir():
-            raise NotADirectoryError
-        tempfile.TemporaryFile(dir=parent).close()
-    except OSError:
-        raise ScenarioError(f"--out {out}: cannot create it ({parent} is not a writable "
-                            f"folder)") from None
+    """Refuse an --out that cannot be a new output folder (cyborgsim.runs.outputs.check_out)."""
+    check_out(out)
 
 
 def _study_options(study: Study, args: argparse.Namespace) -> dict[str, object]:
@@ -216,7 +212,8 @@ def _run_runner_study(study: Study, out: Path, o: dict[str, object], runner: Run
     """A study on the runner: its trial files survive an interruption in ``out``.partial, and
     the same command with the same ``--out`` resumes there
     (cyborgsim.runs.outputs.resumable_output)."""
-    with resumable_output(out, f"study {study.name}") as stage:
+    shaping = {k: v for k, v in o.items() if k not in ("workers", "scheduler")}
+    with resumable_output(out, f"study {study.name}", shaping) as stage:
         if stage.resumed:
             print(f"resuming in {stage.path}", file=sys.stderr)
         summary = study.run(stage.path, o, runner)
