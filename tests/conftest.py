@@ -1,10 +1,16 @@
-"""Shared fixtures: short physics rollouts used by several tests."""
+"""Shared fixtures: short physics rollouts used by several tests; every test leaves the signal
+handlers as it found them."""
 
 from __future__ import annotations
 
+import signal
+from collections.abc import Iterator
+
 import numpy as np
+import pytest
 
 from cyborgsim.body.cpg import CpgInput
+from cyborgsim.runs import interrupts
 from cyborgsim.worlds.arenas import InsectArena
 from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld
 
@@ -34,3 +40,16 @@ def random_inputs(seed: int, n: int, hold: int = 20) -> list[CpgInput]:
                        rng.uniform(0.0, 2.0))
         out.extend([cmd] * hold)
     return out[:n]
+
+
+@pytest.fixture(autouse=True)
+def _own_signal_handlers() -> Iterator[None]:
+    """``cli.main`` installs the CLI's SIGINT/SIGTERM/SIGALRM handlers and notes the signals it
+    gets: put pytest's back after each test and forget them, so no test sees another's."""
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM)}
+    yield
+    signal.setitimer(signal.ITIMER_REAL, 0)
+    interrupts._retry.clear()
+    interrupts._received.clear()
+    for s, handler in saved.items():
+        signal.signal(s, handler)

@@ -19,11 +19,15 @@ from cyborgsim.runs import interrupts
 
 @pytest.fixture
 def installed() -> None:
-    """The CLI's handlers, for the test; pytest's put back after."""
+    """The CLI's handlers, fresh for the test (an earlier test's ``cli.main`` may have left them
+    installed, with the signals it received); pytest's put back after."""
     saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM)}
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # so install() starts afresh
     interrupts.install()
     yield
     signal.setitimer(signal.ITIMER_REAL, 0)
+    interrupts._retry.clear()
+    interrupts._received.clear()
     for s, handler in saved.items():
         signal.signal(s, handler)
 
@@ -62,11 +66,13 @@ def test_a_signal_while_held_is_raised_by_the_next_check(installed: None) -> Non
 
 
 def test_check_does_nothing_without_the_handlers() -> None:
+    saved = signal.signal(signal.SIGINT, signal.default_int_handler)  # not the CLI's
     interrupts._received[:] = [signal.SIGINT]
     try:
-        interrupts.check()  # pytest's handler: a signal of an earlier test is not this run's
+        interrupts.check()  # another handler: a signal of an earlier run is not this run's
     finally:
         interrupts._received.clear()
+        signal.signal(signal.SIGINT, saved)
 
 
 STUDY = ["study", "strategies", "--trials", "2", "--hours", "0.01", "--workers", "1"]
