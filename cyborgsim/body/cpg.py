@@ -192,7 +192,9 @@ class TripodCpg:
         """Stand still at the given stride phase, all six feet at their neutral points."""
         self.phase_rad = float(phase_rad)
         self._state = [0.0, 1.0, 1.0, 1.0]  # smoothed f, amp L, amp R, lift
-        self._command = list(self._state)
+        self._command = tuple(self._state)
+        self._last_input: CpgInput | None = None  # the latest input to set_input, and its
+        self._last_command = self._command  # values validated
         self.activity = 0.0  # 0 standing .. 1 stepping fully (start/stop ramps)
         self._stance_end = TWO_PI  # phase of liftoff at the smoothed frequency (standing: 2 pi)
         # Per leg: the phase at which it lifted off while it swings, None while it stands. A
@@ -210,8 +212,21 @@ class TripodCpg:
         self._foot = [[fx, fy] for _, fx, fy, *_ in self._leg_table]
 
     def set_input(self, cpg_input: CpgInput) -> None:
-        c = cpg_input.validated()
-        self._command = [c.step_frequency_hz, c.amplitude_left, c.amplitude_right, c.lift_scale]
+        if cpg_input is self._last_input:  # a constant drive: already validated
+            self._command = self._last_command
+            return
+        f, al, ar, lift = (cpg_input.step_frequency_hz, cpg_input.amplitude_left,
+                           cpg_input.amplitude_right, cpg_input.lift_scale)
+        isfinite = math.isfinite
+        if not (isfinite(f) and isfinite(al) and isfinite(ar) and isfinite(lift)):
+            cpg_input.validated()  # raises
+        # The values of CpgInput.validated, without building it.
+        command = (min(max(f, 0.0), MAX_STEP_FREQUENCY_HZ),
+                   min(max(al, MIN_STRIDE_AMPLITUDE), MAX_STRIDE_AMPLITUDE),
+                   min(max(ar, MIN_STRIDE_AMPLITUDE), MAX_STRIDE_AMPLITUDE),
+                   min(max(lift, 0.0), MAX_LIFT_SCALE))
+        self._last_input = cpg_input
+        self._command = self._last_command = command
 
     @property
     def stepping(self) -> bool:
@@ -296,36 +311,51 @@ class TripodCpg:
         return fx + half * (forward - rotation * y), fy + half * rotation * x
 
     def _fill_targets(self) -> None:
-        """Joint targets of all legs at the current phase into ``self._out``."""
+        """Joint targets of all legs at the current phase into ``self._out``.
+
+        (min and max are written as the comparisons the builtins make, ``min(a, b)`` as
+        ``b if b < a else a`` and ``max(a, b)`` as ``b if b > a else a``: the same values,
+        NaN included, without the calls.)"""
         p = self.params
         stance_end = self._stance_end
         activity = self.activity
-        lift = self._state[3]
+        state = self._state
+        lift = state[3]
         push = p.stance_push_m
         swing_height = p.swing_height_m * lift
-        forward, rotation = 0.5 * (self._state[1] + self._state[2]), (
-            self._state[2] - self._state[1]) / (2.0 * self.half_track_m)
+        lift_exponent = p.lift_exponent
+        forward, rotation = 0.5 * (state[1] + state[2]), (
+            state[2] - state[1]) / (2.0 * self.half_track_m)
         # Foot velocity per unit swing progress at touchdown and liftoff equals the stance
         # velocity (so the foot meets the ground moving with it): stance sweep per radian of
         # stance, times the swing's length in radians.
         per_phase = p.stance_sweep_m * activity / stance_end
+        half = 0.5 * p.stance_sweep_m * activity  # the touchdown shift (_touchdown)
         phase = self.phase_rad
+        pi, sin, cos, atan2, sqrt, acos = math.pi, math.sin, math.cos, math.atan2, math.sqrt, \
+            math.acos
+        feet, lifted_legs, step_activity = self._foot, self._lifted, self._step_activity
         targets = []
-        for i, (offset, _, _, nz, hx, hy, base_yaw, ik) in enumerate(self._leg_table):
+        extend = targets.extend
+        for i, (offset, nx, ny, nz, hx, hy, base_yaw, ik) in enumerate(self._leg_table):
             psi = (phase + offset) % TWO_PI
-            fx, fy = self._foot[i]
-            lifted = self._lifted[i]
+            fx, fy = feet[i]
+            lifted = lifted_legs[i]
             if lifted is None:
-                sin_p = math.sin(math.pi * min(psi / stance_end, 1.0))
-                height = nz - push * self._step_activity[i] * sin_p * sin_p
+                r = psi / stance_end
+                sin_p = sin(pi * (1.0 if r > 1.0 else r))
+                height = nz - push * step_activity[i] * sin_p * sin_p
             else:
                 swing_len = TWO_PI - lifted
                 per_s = per_phase * swing_len
-                s = min(max((psi - lifted) / swing_len, 0.0), 1.0)
+                s = (psi - lifted) / swing_len
+                s = 0.0 if s < 0.0 else s
+                s = 1.0 if s > 1.0 else s
                 s2, s3 = s * s, s * s * s
                 h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, \
                     s3 - s2
-                tx, ty = self._touchdown(i, activity, forward, rotation)
+                tx = nx + half * (forward - rotation * (ny + hy))
+                ty = ny + half * rotation * (nx + hx)
                 # Cubic Hermite from liftoff to touchdown; both end velocities are the stance
                 # velocity of the foot (backwards along the commanded motion).
                 vx0 = -per_s * (forward - rotation * (fy + hy))
@@ -335,21 +365,24 @@ class TripodCpg:
                 fx, fy = (h00 * fx + h10 * vx0 + h01 * tx + h11 * vx1,
                           h00 * fy + h10 * vy0 + h01 * ty + h11 * vy1)
                 # (a stop lowers a swing under way: the phase stops with every foot down)
-                height = nz + swing_height * min(self._step_activity[i], activity) * math.sin(
-                    math.pi * s) ** p.lift_exponent
-            coxa = (math.atan2(fy, fx) - base_yaw + math.pi) % TWO_PI - math.pi
+                a = step_activity[i]
+                height = nz + swing_height * (activity if activity < a else a) * sin(
+                    pi * s) ** lift_exponent
+            coxa = (atan2(fy, fx) - base_yaw + pi) % TWO_PI - pi
             # Planar two-link inverse kinematics of femur and tibia, knee up (the insect's
             # posture); out-of-reach targets are clamped radially (LegGeometry.ik_constants).
             jx, jz, l1, l2, rest1, rest2, min_reach, max_reach = ik
-            x = math.sqrt(fx * fx + fy * fy) - jx
+            x = sqrt(fx * fx + fy * fy) - jx
             z = height - jz
-            dist = math.sqrt(x * x + z * z)
-            clamped = min(max(dist, min_reach), max_reach)
+            dist = sqrt(x * x + z * z)
+            clamped = min_reach if min_reach > dist else dist
+            clamped = max_reach if max_reach < clamped else clamped
             if dist > 0.0 and clamped != dist:
                 x, z = x * clamped / dist, z * clamped / dist
             cos_knee = (x * x + z * z - l1 * l1 - l2 * l2) / (2 * l1 * l2)
-            knee = -math.acos(min(1.0, max(-1.0, cos_knee)))
-            theta1 = math.atan2(z, x) - math.atan2(l2 * math.sin(knee), l1 + l2 * math.cos(knee))
+            cos_knee = cos_knee if cos_knee > -1.0 else -1.0  # min(1.0, max(-1.0, cos_knee))
+            knee = -acos(cos_knee if cos_knee < 1.0 else 1.0)
+            theta1 = atan2(z, x) - atan2(l2 * sin(knee), l1 + l2 * cos(knee))
             femur = theta1 - rest1
-            targets.extend((coxa, femur, theta1 + knee - rest2 - femur))
+            extend((coxa, femur, theta1 + knee - rest2 - femur))
         self._out[:] = targets

@@ -149,6 +149,13 @@ class ImuParams:
             self.noise_bandwidth_hz)
 
 
+_clip = np._core.umath.clip  # the ufunc np.clip applies, without its argument handling
+# last_flags by (accelerometer saturated, gyro saturated)
+_FLAGS = {(False, False): (), (True, False): ("imu_accel_saturated",),
+          (False, True): ("imu_gyro_saturated",),
+          (True, True): ("imu_accel_saturated", "imu_gyro_saturated")}
+
+
 def _normalised(q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, dtype=float).reshape(4)
     n = float(np.linalg.norm(q))
@@ -195,6 +202,7 @@ class _Dlpf:
         self._a, self._b, self._c, self._d = signal.tf2ss(b, a)
         self._maps: dict[int, np.ndarray] = {}
         self._x: np.ndarray | None = None  # state, (2, 6)
+        self._buffers: dict[int, np.ndarray] = {}  # per block length: [state; inputs]
 
     def reset(self) -> None:
         self._x = None
@@ -228,6 +236,25 @@ class _Dlpf:
         self._x = result[:2]
         return result[2], result[3]
 
+    def input_rows(self, n: int) -> np.ndarray:
+        """The (n, 6) rows of a reused [state; inputs] buffer where the caller writes the next
+        block before ``filter_rows`` (the same product as ``__call__``, without building it)."""
+        buf = self._buffers.get(n)
+        if buf is None:
+            buf = self._buffers[n] = np.empty((n + 2, 6))
+        return buf[2:]
+
+    def filter_rows(self, n: int) -> np.ndarray:
+        """Filter the block written into ``input_rows(n)``; return the (4, 6) result whose rows
+        2 and 3 are the last and the mean output (as ``__call__`` returns them)."""
+        buf = self._buffers[n]
+        if self._x is None:
+            self._x = np.linalg.solve(np.eye(2) - self._a, self._b) @ buf[2:3]
+        buf[:2] = self._x
+        result = self._block_maps(n) @ buf
+        self._x = result[:2]
+        return result
+
 
 def _check_rates(cutoff_hz: float, physics_timestep_s: float, output_rate_hz: float) -> None:
     if not (physics_timestep_s > 0.0 and output_rate_hz > 0.0):
@@ -259,6 +286,9 @@ class MemsImu:
         full_code = 2.0 ** (params.adc_bits - 1)
         self._lsb = self._range / full_code
         self._max_out = self._lsb * (full_code - 1.0)
+        self._min_out = -self._max_out
+        self._range_list = self._range.tolist()
+        self._block_consts: dict[int, tuple[float, np.ndarray]] = {}
         self._noise_sd = np.array([params.accel_noise_sd_mps2] * 3
                                   + [params.gyro_noise_sd_radps] * 3)
         self._rw = np.array([params.accel_bias_rw_ug_per_rts * 1e-6 * GRAVITY_MPS2] * 3
@@ -310,25 +340,47 @@ class MemsImu:
     def process_block(self, t_s: float, accel_gyro: np.ndarray,
                       true_quat_wxyz: np.ndarray | None = None) -> ImuSample:
         """As ``process``, with accelerometer and gyro side by side in one (n, 6) block."""
-        raw = _checked_block(accel_gyro)
-        period_s = raw.shape[0] * self.physics_timestep_s
+        if accel_gyro.ndim != 2 or accel_gyro.shape[1] != 6 or accel_gyro.shape[0] < 1:
+            raise ValueError(f"IMU block must have shape (n_substeps, 6), got {accel_gyro.shape}")
+        n = accel_gyro.shape[0]
+        consts = self._block_consts.get(n)
+        if consts is None:
+            period_s = n * self.physics_timestep_s
+            consts = self._block_consts[n] = (period_s, self._rw * math.sqrt(period_s))
+        period_s, rw_step = consts
         z = self._standard_normals()
-        self._bias += z[:6] * (self._rw * math.sqrt(period_s))
-        raw += self._bias
-        saturated = (np.abs(raw).max(axis=0) > self._range).tolist()
-        if True in saturated:
+        bias = self._bias
+        bias += z[:6] * rw_step
+        # The biased block goes straight into the filter's input rows (the same sums as a
+        # copy of the block plus the bias).
+        raw = self._dlpf.input_rows(n)
+        np.add(accel_gyro, bias, out=raw)
+        peak = np.abs(raw).max(axis=0).tolist()  # NaN and inf propagate into the peaks
+        isfinite = math.isfinite
+        if not all(isfinite(v) for v in peak):
+            raise ValueError("IMU input contains non-finite values (physics diverged?)")
+        rng = self._range_list
+        accel_sat = peak[0] > rng[0] or peak[1] > rng[1] or peak[2] > rng[2]
+        gyro_sat = peak[3] > rng[3] or peak[4] > rng[4] or peak[5] > rng[5]
+        if accel_sat or gyro_sat:
             np.clip(raw, -self._range, self._range, out=raw)
-        last, mean = self._dlpf(raw)
+        result = self._dlpf.filter_rows(n)
         noise = z[6:] * self._noise_sd
-        out = np.round((last + noise) / self._lsb) * self._lsb
-        np.clip(out, -self._max_out, self._max_out, out=out)
-        self.last_flags = (("imu_accel_saturated",) if True in saturated[:3] else ()) + (
-            ("imu_gyro_saturated",) if True in saturated[3:] else ())
+        # round((last + noise) / lsb) * lsb, clipped to the output range (np.round with no
+        # decimals is np.rint; np.clip is the clip ufunc)
+        out = np.add(result[2], noise)
+        lsb = self._lsb
+        np.divide(out, lsb, out=out)
+        np.rint(out, out=out)
+        np.multiply(out, lsb, out=out)
+        _clip(out, self._min_out, self._max_out, out=out)
+        self.last_flags = _FLAGS[accel_sat, gyro_sat]
         # The fusion runs inside the chip on full-precision data: the period's mean rate gives
         # the attitude increment over the whole period, not just at its last substep.
         ax, ay, az = out[:3].tolist()
-        gx, gy, gz = (mean[3:] + noise[3:]).tolist()
-        self._fuse(ax, ay, az, gx, gy, gz, period_s)
+        _, _, _, mx, my, mz = result[3].tolist()
+        _, _, _, nx, ny, nz = noise.tolist()
+        self._fuse(ax, ay, az, mx + nx, my + ny, mz + nz, period_s)
         return ImuSample(t_s=float(t_s), accel_mps2=out[:3], gyro_radps=out[3:],
                          quat_wxyz=np.array(self._q))
 

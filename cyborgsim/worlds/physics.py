@@ -142,6 +142,11 @@ class PhysicsWorld:
         self._leg_views = [(self._ctrl[_as_slice(h.actuator_ids)], self._act[_as_slice(h.act_adr)])
                            for h in self.handles]
         self._imu_spans = [(i, h.accel_adr, h.accel_adr + 13) for i, h in enumerate(self.handles)]
+        # Per substep, (destination row, sensordata span) of each insect: views built once.
+        self._imu_copies = [
+            [(self._imu_block[i, k], self._sensordata[a:b]) for i, a, b in self._imu_spans]
+            for k in range(self.n_substeps)]
+        self._rate = 1.0 / control_timestep_s
         # MuJoCo's warning counters (per mjtWarning); an auto-reset after a bad state zeroes
         # them, so each control period adds what they gained since the last one.
         self._warning_number = self.data.warning.number
@@ -243,20 +248,19 @@ class PhysicsWorld:
     def step(self, cpg_inputs: list[CpgInput]) -> None:
         """Advance one control period with each insect's CPG following its input."""
         m, d = self.model, self.data
-        rate = 1.0 / self.control_timestep_s
+        rate = self._rate
+        dt = self.control_timestep_s
         for cpg, (ctrl, act), cmd in zip(self.cpgs, self._leg_views, cpg_inputs, strict=True):
             cpg.set_input(cmd)
-            target = cpg.advance(self.control_timestep_s)
+            target = cpg.advance(dt)
             np.subtract(target, act, out=ctrl)
             ctrl *= rate
-        sensordata = self._sensordata
-        block = self._imu_block
-        spans = self._imu_spans
-        for k in range(self.n_substeps):
-            mujoco.mj_step(m, d)
+        step = mujoco.mj_step
+        for copies in self._imu_copies:
+            step(m, d)
             # Sensors are evaluated inside mj_step for the state it started from.
-            for i, a, b in spans:
-                block[i, k] = sensordata[a:b]
+            for row, readings in copies:
+                row[...] = readings
         if self._warning_number.tobytes() != self._warning_seen:
             self._count_warnings()
 
