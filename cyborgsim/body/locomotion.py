@@ -69,12 +69,16 @@ class MotorParams:
     max_amplitude_difference: float = 2.0  # a_R - a_L for turning on the spot
 
 
+# The compiled function np.interp calls for real tables (without its argument handling).
+_interp = np._core.multiarray.interp
+
+
 def _speed_gain(frequency_hz: float) -> float:
-    return float(np.interp(frequency_hz, GAIT_TABLE_FREQUENCY_HZ, K_SPEED_MPS_PER_HZ))
+    return float(_interp(frequency_hz, GAIT_TABLE_FREQUENCY_HZ, K_SPEED_MPS_PER_HZ, None, None))
 
 
 def _yaw_gain(frequency_hz: float) -> float:
-    return float(np.interp(frequency_hz, GAIT_TABLE_FREQUENCY_HZ, K_YAW_RADPS_PER_HZ))
+    return float(_interp(frequency_hz, GAIT_TABLE_FREQUENCY_HZ, K_YAW_RADPS_PER_HZ, None, None))
 
 
 class MotorControl:
@@ -82,6 +86,8 @@ class MotorControl:
 
     def __init__(self, params: MotorParams | None = None):
         self.params = params or MotorParams()
+        # (lowest frequency, slowest and fastest speed at nominal stride), for those params
+        self._limits: tuple[float, float, float] | None = None
 
     def command(self, goal: MotorGoal) -> CpgInput:
         """The CPG input expected to give the goal's speed and yaw rate."""
@@ -93,21 +99,22 @@ class MotorControl:
         f_min, f_max = p.min_step_frequency_hz, MAX_STEP_FREQUENCY_HZ
         # Slow walking shortens strides at the lowest step frequency; faster walking raises
         # the frequency at nominal stride, then lengthens strides at the top frequency.
-        slowest = _speed_gain(f_min) * f_min
-        fastest = _speed_gain(f_max) * f_max
+        if self._limits is None or self._limits[0] != f_min:
+            self._limits = (f_min, _speed_gain(f_min) * f_min, _speed_gain(f_max) * f_max)
+        _, slowest, fastest = self._limits
         if speed <= slowest:
             frequency, amplitude = f_min, speed / slowest
         elif speed <= fastest:
-            frequency = float(np.interp(speed, _SPEED_AT_UNIT_AMPLITUDE,
-                                        GAIT_TABLE_FREQUENCY_HZ))
+            frequency = float(_interp(speed, _SPEED_AT_UNIT_AMPLITUDE,
+                                      GAIT_TABLE_FREQUENCY_HZ, None, None))
             amplitude = 1.0
         else:
             frequency, amplitude = f_max, min(p.max_amplitude, speed / fastest)
         # Turning: a stride difference, raising the frequency if the difference would not fit.
         needed = abs(yaw_rate) / p.max_amplitude_difference
         if needed > _yaw_gain(frequency) * frequency:
-            frequency = float(np.interp(needed, _YAW_AT_UNIT_DIFFERENCE,
-                                        GAIT_TABLE_FREQUENCY_HZ))
+            frequency = float(_interp(needed, _YAW_AT_UNIT_DIFFERENCE,
+                                      GAIT_TABLE_FREQUENCY_HZ, None, None))
             amplitude = speed / (_speed_gain(frequency) * frequency)
         difference = yaw_rate / (_yaw_gain(frequency) * frequency)
         difference = min(max(difference, -p.max_amplitude_difference),

@@ -119,21 +119,29 @@ class Simulation:
         w.step([rig.cpg_input for rig in self.rigs])
         t = w.time_s
         samples = []
+        imu_blocks = w.imu_block
         for i, rig in enumerate(self.rigs):
-            sample = rig.imu.process_block(t, w.imu_block[i], w.imu_true_quat_wxyz(i))
+            imu = rig.imu
+            # (the MEMS model ignores the true orientation: no copy of it for that one)
+            truth = None if type(imu) is MemsImu else w.imu_true_quat_wxyz(i)
+            sample = imu.process_block(t, imu_blocks[i], truth)
             samples.append(sample)
             tracking = None
             if rig.tracking:
-                x, y, _ = w.position_m(i)
-                tracking = TrackingPose(float(x), float(y), w.yaw_rad(i))
-            frame = None
-            if rig.camera is not None and rig.camera.is_due(t):
+                qpos_adr = w.handles[i].qpos_adr
+                x, y = w.data.qpos[qpos_adr:qpos_adr + 2].tolist()
+                tracking = TrackingPose(x, y, w.yaw_rad(i))
+            camera = rig.camera
+            if camera is not None and camera.is_due(t):
                 # The frame shows the world as it is at its capture time.
-                frame = rig.camera.capture(w.model, w.data, t)
+                frame = camera.capture(w.model, w.data, t)
                 rig.frames.append((t, frame))
-            rig.observation = Observation(t, sample, thermal_frame_c=frame,
-                                          thermal_frame_t_s=t if frame is not None else None,
-                                          tracking=tracking, flags=rig.imu.last_flags)
+                rig.observation = Observation(t, sample, thermal_frame_c=frame,
+                                              thermal_frame_t_s=t, tracking=tracking,
+                                              flags=imu.last_flags)
+            else:
+                rig.observation = Observation(t, sample, tracking=tracking,
+                                              flags=imu.last_flags)
             if rig.controller is not None:
                 cmd = rig.controller.step(rig.observation)
                 if rig.brain is not None and rig.brain.receive(cmd, t):

@@ -338,6 +338,8 @@ class ThermalCamera:
         self._backend: Backend | None = None
         self.cam_id = -1
         self.last_capture_t_s: float | None = None
+        self._due_for: float | None = None  # the capture time _due_t_s was computed for
+        self._due_t_s = 0.0
 
     # ----------------------------------------------------------------- binding
     def bind(self, model: mujoco.MjModel) -> Backend:
@@ -386,7 +388,11 @@ class ThermalCamera:
     def is_due(self, t_s: float) -> bool:
         """True if a frame should be captured at ``t_s`` (s) at the configured frame rate."""
         last = self.last_capture_t_s
-        return last is None or t_s >= last + self.config.period_s - 1e-9
+        if last is None:
+            return True
+        if last != self._due_for:  # the next due time, computed once per capture
+            self._due_for, self._due_t_s = last, last + self.config.period_s - 1e-9
+        return t_s >= self._due_t_s
 
     def radiance_frame(self, model: mujoco.MjModel, data: mujoco.MjData, t_s: float) -> np.ndarray:
         """Noise-free band radiance (W/m^2/sr) per pixel after the optics, (res, res)."""

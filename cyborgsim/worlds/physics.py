@@ -49,7 +49,8 @@ def yaw_quat_wxyz(yaw_rad: float) -> np.ndarray:
 
 def quat_to_euler_zyx(q: np.ndarray) -> tuple[float, float, float]:
     """(yaw, pitch, roll) in rad of a unit quaternion (w, x, y, z); pitch > 0 is nose down."""
-    w, x, y, z = q
+    # Plain floats: the same double arithmetic as numpy scalars, without their overhead.
+    w, x, y, z = q.tolist() if isinstance(q, np.ndarray) else q
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
@@ -147,6 +148,17 @@ class PhysicsWorld:
             [(self._imu_block[i, k], self._sensordata[a:b]) for i, a, b in self._imu_spans]
             for k in range(self.n_substeps)]
         self._rate = 1.0 / control_timestep_s
+        # body_state's views (qpos quaternion, local angular velocity, rotation buffer, the
+        # free joint's x, y and vx, vy) and sensor addresses, per insect.
+        self._body_views = []
+        qpos, qvel = self.data.qpos, self.data.qvel
+        for h in self.handles:
+            rot = np.empty(9)
+            self._body_views.append((
+                qpos[h.qpos_adr + 3:h.qpos_adr + 7], qvel[h.qvel_adr + 3:h.qvel_adr + 6], rot,
+                rot.reshape(3, 3), qpos[h.qpos_adr:h.qpos_adr + 2],
+                qvel[h.qvel_adr:h.qvel_adr + 2], self._sensordata, int(h.antenna_adr[0]),
+                int(h.antenna_adr[1]), int(h.palp_adr)))
         # MuJoCo's warning counters (per mjtWarning); an auto-reset after a bad state zeroes
         # them, so each control period adds what they gained since the last one.
         self._warning_number = self.data.warning.number
@@ -227,23 +239,20 @@ class PhysicsWorld:
 
     def body_state(self, i: int = 0) -> BodyState:
         """The insect's sense of itself: pose, forward speed, yaw rate, antennae, palp."""
-        h = self.handles[i]
-        qpos, qvel = self.data.qpos, self.data.qvel
-        quat = qpos[h.qpos_adr + 3:h.qpos_adr + 7]
+        quat, omega_local, rot, rot33, xy, v_xy, sensors, antenna_left, antenna_right, palp = \
+            self._body_views[i]
         yaw, pitch, _ = quat_to_euler_zyx(quat)
-        vx, vy = qvel[h.qvel_adr], qvel[h.qvel_adr + 1]  # world frame
-        rot = np.empty(9)
+        x, y = xy.tolist()
+        vx, vy = v_xy.tolist()  # world frame
         mujoco.mju_quat2Mat(rot, quat)
-        omega_world = rot.reshape(3, 3) @ qvel[h.qvel_adr + 3:h.qvel_adr + 6]  # local -> world
-        sensors = self.data.sensordata
+        omega_world = np.matmul(rot33, omega_local)  # local -> world
         return BodyState(
-            t_s=float(self.data.time), x_m=float(qpos[h.qpos_adr]),
-            y_m=float(qpos[h.qpos_adr + 1]), yaw_rad=yaw, pitch_rad=pitch,
-            forward_speed_mps=float(vx * math.cos(yaw) + vy * math.sin(yaw)),
+            t_s=float(self.data.time), x_m=x, y_m=y, yaw_rad=yaw, pitch_rad=pitch,
+            forward_speed_mps=vx * math.cos(yaw) + vy * math.sin(yaw),
             yaw_rate_radps=float(omega_world[2]),
-            antenna_left_m=float(sensors[h.antenna_adr[0]]),
-            antenna_right_m=float(sensors[h.antenna_adr[1]]),
-            palp_m=float(sensors[h.palp_adr]))
+            antenna_left_m=float(sensors[antenna_left]),
+            antenna_right_m=float(sensors[antenna_right]),
+            palp_m=float(sensors[palp]))
 
     def step(self, cpg_inputs: list[CpgInput]) -> None:
         """Advance one control period with each insect's CPG following its input."""
