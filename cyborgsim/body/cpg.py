@@ -282,21 +282,26 @@ class TripodCpg:
         per_phase = self.params.stance_sweep_m * activity / stance_end  # per radian of stance
         forward, rotation = 0.5 * (self._state[1] + self._state[2]), (
             self._state[2] - self._state[1]) / (2.0 * self.half_track_m)
+        lifted_legs, feet = self._lifted, self._foot
+        # (min/max as the builtins' comparisons, as in _fill_targets)
         for i, (offset, _, _, _, hx, hy, _, _) in enumerate(self._leg_table):
             psi = (phase + offset) % TWO_PI
-            if self._lifted[i] is None:
-                moved = max(0.0, min(dphase, stance_end - psi))
+            if lifted_legs[i] is None:
+                moved = stance_end - psi
+                moved = moved if moved < dphase else dphase  # min(dphase, stance_end - psi)
+                moved = moved if moved > 0.0 else 0.0  # max(0.0, ...)
                 if stance_end <= psi + dphase < TWO_PI:
-                    self._lifted[i] = max(psi, stance_end)
+                    lifted_legs[i] = stance_end if stance_end > psi else psi
                     self._step_activity[i] = activity
             elif psi + dphase >= TWO_PI:  # touches down in this interval
-                self._foot[i] = list(self._touchdown(i, activity, forward, rotation))
-                self._lifted[i] = None
+                feet[i] = list(self._touchdown(i, activity, forward, rotation))
+                lifted_legs[i] = None
                 self._step_activity[i] = activity
-                moved = min(psi + dphase - TWO_PI, stance_end)
+                moved = psi + dphase - TWO_PI
+                moved = stance_end if stance_end < moved else moved
             else:
                 continue
-            foot = self._foot[i]
+            foot = feet[i]
             x, y = foot[0] + hx, foot[1] + hy  # relative to the turn centre
             foot[0] -= per_phase * moved * (forward - rotation * y)
             foot[1] -= per_phase * moved * rotation * x

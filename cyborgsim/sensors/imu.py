@@ -356,8 +356,8 @@ class MemsImu:
         raw = self._dlpf.input_rows(n)
         np.add(accel_gyro, bias, out=raw)
         peak = np.abs(raw).max(axis=0).tolist()  # NaN and inf propagate into the peaks
-        isfinite = math.isfinite
-        if not all(isfinite(v) for v in peak):
+        # (a sum of six non-negative peaks is finite unless one is not)
+        if not math.isfinite(peak[0] + peak[1] + peak[2] + peak[3] + peak[4] + peak[5]):
             raise ValueError("IMU input contains non-finite values (physics diverged?)")
         rng = self._range_list
         accel_sat = peak[0] > rng[0] or peak[1] > rng[1] or peak[2] > rng[2]

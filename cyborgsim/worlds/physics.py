@@ -147,6 +147,9 @@ class PhysicsWorld:
         self._imu_copies = [
             [(self._imu_block[i, k], self._sensordata[a:b]) for i, a, b in self._imu_spans]
             for k in range(self.n_substeps)]
+        # One insect: its rows per substep and its one sensordata span.
+        self._single_rows = [copies[0][0] for copies in self._imu_copies]
+        self._single_readings = self._imu_copies[0][0][1] if n == 1 else None
         self._rate = 1.0 / control_timestep_s
         # body_state's views (qpos quaternion, local angular velocity, rotation buffer, the
         # free joint's x, y and vx, vy) and sensor addresses, per insect.
@@ -265,11 +268,17 @@ class PhysicsWorld:
             np.subtract(target, act, out=ctrl)
             ctrl *= rate
         step = mujoco.mj_step
-        for copies in self._imu_copies:
-            step(m, d)
-            # Sensors are evaluated inside mj_step for the state it started from.
-            for row, readings in copies:
+        # Sensors are evaluated inside mj_step for the state it started from.
+        if self._single_readings is not None:
+            readings = self._single_readings
+            for row in self._single_rows:
+                step(m, d)
                 row[...] = readings
+        else:
+            for copies in self._imu_copies:
+                step(m, d)
+                for row, readings in copies:
+                    row[...] = readings
         if self._warning_number.tobytes() != self._warning_seen:
             self._count_warnings()
 
