@@ -34,7 +34,13 @@ What is approximated, precisely:
   acceleration = gravity plus white noise whose 1 s window variance follows the
   speed-variance relation fitted on the hexapod (``cyborgsim.worlds.kinematic_imu_fit``, with its
   log-normal spread redrawn every second). No biases, no gait periodicity.
-- Insects do not interact (no contact between them); each advances on its own clock.
+- Insects do not interact (no contact between them); each advances on its own clock. With
+  ``collide=True`` (``KinematicParams``) they are discs of radius ``clearance_m`` (the thorax
+  centre's distance to a wall at contact: head, abdomen and legs) that never interpenetrate:
+  all insects advance in lockstep, ``collision_step_s`` (0.05 s) at a time, and after each
+  step every pair closer than two radii is pushed apart along the line of their centres
+  (each half the overlap, within the walls; repeated until no pair overlaps), as a body
+  slides along a wall. Each push is counted (``KinematicWorld.insect_contacts``).
 - Detection: a target is detected when the thorax comes within ``detection_radius_m``
   (0.5 m) of it (checked along each straight chord of the path).
 - Wall pins (``wall_pin_probability``; default 0: the body always slides along walls and
@@ -112,6 +118,8 @@ class KinematicParams:
     detection_radius_m: float = 0.5  # SPEC section 7 target detector
     imu_stream: bool = False
     wall_pin_probability: float = 0.0  # per stimulated wall contact (see the module notes)
+    collide: bool = False  # insects as discs of radius clearance_m (see the module notes)
+    collision_step_s: float = 0.05  # lockstep period of colliding insects
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -292,6 +300,7 @@ class KinematicWorld:
         self.params = params or KinematicParams()
         self.natural_params = natural_params
         self.insects: list[KinematicInsect] = []
+        self.insect_contacts = 0  # pushes apart of overlapping insects (collide=True)
 
     def add_insect(self, profile: InsectProfile, x_m: float, y_m: float, yaw_rad: float,
                    seed: int, behaviour: str = "natural", controller: Controller | None = None,
@@ -322,9 +331,50 @@ class KinematicWorld:
         return insect
 
     def run(self, duration_s: float, stop_on_detection: bool = False) -> None:
-        """Advance every insect to duration_s (or to its detection)."""
-        for insect in self.insects:
-            self._advance(insect, duration_s, stop_on_detection)
+        """Advance every insect to duration_s (or to its detection); colliding insects in
+        lockstep, separated after each ``collision_step_s``."""
+        if not (self.params.collide and len(self.insects) > 1):
+            for insect in self.insects:
+                self._advance(insect, duration_s, stop_on_detection)
+            return
+        t = min(ins.t for ins in self.insects)
+        self.separate()
+        while t < duration_s - EPS_S:
+            t = min(t + self.params.collision_step_s, duration_s)
+            for insect in self.insects:
+                self._advance(insect, t, stop_on_detection)
+            self.separate()
+
+    def separate(self, tolerance_m: float = 1e-9, max_passes: int = 200) -> None:
+        """Push apart every pair of insects closer than two body radii (``clearance_m``)."""
+        clearance = self.params.clearance_m
+        contact = 2.0 * clearance
+        insects = self.insects
+        moved: set[int] = set()
+        for _ in range(max_passes):
+            overlapping = False
+            for i, a in enumerate(insects):
+                for j in range(i + 1, len(insects)):
+                    b = insects[j]
+                    dx, dy = b.x - a.x, b.y - a.y
+                    d = math.hypot(dx, dy)
+                    if d >= contact - tolerance_m:
+                        continue
+                    overlapping = True
+                    self.insect_contacts += 1
+                    if d > 0.0:
+                        ux, uy = dx / d, dy / d
+                    else:  # on top of each other: apart along a's heading
+                        ux, uy = math.cos(a.yaw), math.sin(a.yaw)
+                    push = 0.5 * (contact - d) + tolerance_m
+                    a.x, a.y = self.arena.confine(a.x - push * ux, a.y - push * uy, clearance)
+                    b.x, b.y = self.arena.confine(b.x + push * ux, b.y + push * uy, clearance)
+                    moved.update((i, j))
+            if not overlapping:
+                break
+        for i in moved:  # the pose logged at the step's end is the separated one
+            ins = insects[i]
+            ins.path[-1] = (ins.t, ins.x, ins.y, ins.yaw)
 
     # ----------------------------------------------------------------- internals
     def _body(self, ins: KinematicInsect, d_wall: float) -> BodyState:

@@ -56,13 +56,47 @@ def quat_to_euler_zyx(q: np.ndarray) -> tuple[float, float, float]:
     return yaw, pitch, roll
 
 
+# MuJoCo's memory (``<size memory>``: the arena for contacts and constraint rows, and the stack
+# of mj_step's temporaries) for a world of several insects. One insect keeps MuJoCo's own
+# default (14 MiB for every shipped scene), so its runs are unchanged. Measured on a dense
+# crowd (``multi_insect_memory_use``: 1-20 insects 6 cm apart, walking 3 s in a 3 m x 3 m
+# arena, MuJoCo 4.1) the peak use (maxuse_arena + maxuse_stack) is at most 42 KB per insect
+# (6 contacts, 18 constraint rows each); the budget of 1 MiB per insect is 25x that, room for
+# piles where every insect touches several others (~300 contacts per insect at ~3.5 KB per
+# contact with its rows). Every world geom (wall, box, ramp, solid object) adds 64 KiB: ~18
+# contacts with its rows, for insects pressed against it.
+MEMORY_BASE_BYTES = 14 * 2**20
+MEMORY_PER_INSECT_BYTES = 2**20
+MEMORY_PER_OBJECT_BYTES = 64 * 2**10
+
+
+def memory_bytes(n_insects: int, n_objects: int) -> int:
+    """The memory a world of n_insects and n_objects world geoms is given (n > 1)."""
+    return (MEMORY_BASE_BYTES + MEMORY_PER_INSECT_BYTES * n_insects
+            + MEMORY_PER_OBJECT_BYTES * n_objects)
+
+
 def attach_insects(arena: InsectArena, placements: list[InsectPlacement]) -> list[Cockroach]:
-    """Create one Cockroach per placement and attach it to the arena with a free joint."""
+    """Create one Cockroach per placement and attach it to the arena with a free joint.
+
+    With several insects each attachment frame is put at its placement (and the model's memory
+    sized for them, ``memory_bytes``), so the compiled model's reference pose (where the
+    compiler and the first forward pass see the insects) has them apart: all at the origin,
+    their colliding geoms interpenetrate and overflow any memory (mjWARN_CNSTRFULL). A single
+    insect is left at the origin, as before (its compiled model stays bit-for-bit the same).
+    """
+    several = len(placements) > 1
+    if several:
+        n_objects = len(arena.mjcf_model.worldbody.find_all("geom"))
+        arena.mjcf_model.size.memory = str(memory_bytes(len(placements), n_objects))
     insects = []
     for p in placements:
         insect = Cockroach(name=p.name, backpack_mass_kg=p.backpack_mass_kg,
                            foot_friction=p.foot_friction)
-        arena.add_free_entity(insect)
+        frame = arena.add_free_entity(insect)
+        if several:
+            frame.pos = (p.x_m, p.y_m,
+                         insect.home_height_m + arena.ground_height_m(p.x_m, p.y_m))
         insects.append(insect)
     return insects
 
@@ -147,6 +181,9 @@ class PhysicsWorld:
         self._warning_number = self.data.warning.number
         self.warning_counts = np.zeros(len(self._warning_number), dtype=np.int64)
         self._warning_seen = self._warning_number.tobytes()
+        # Warnings of the compiler's first forward pass (in the reference pose), which a
+        # reset would zero: counted in every mujoco_warnings() of this world.
+        self.build_warning_counts = self._warning_number.astype(np.int64).copy()
         self.reset()
 
     def _handles(self, insect: Cockroach) -> InsectHandles:
@@ -267,12 +304,13 @@ class PhysicsWorld:
         self._warning_seen = now.tobytes()
 
     def mujoco_warnings(self) -> dict:
-        """MuJoCo's warnings since the world was reset, counted at each control period:
+        """MuJoCo's warnings since the world was reset (and those of building it), counted at
+        each control period:
         ``by_type`` (mjtWarning name, e.g. ``mjWARN_CNSTRFULL`` -> count, those that occurred)
         and ``total``."""
-        by_type = {mujoco.mjtWarning(i).name: int(n)
-                   for i, n in enumerate(self.warning_counts) if n}
-        return {"by_type": by_type, "total": int(self.warning_counts.sum())}
+        counts = self.warning_counts + self.build_warning_counts
+        by_type = {mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(counts) if n}
+        return {"by_type": by_type, "total": int(counts.sum())}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -321,3 +359,14 @@ def insect_footprint() -> Footprint:
     lo, hi = corners.min(axis=0) - origin, corners.max(axis=0) - origin
     return Footprint(float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]),
                      float(hi[2] - lo[2]))
+
+
+def crowd_placements(n: int, spacing_m: float = 0.08, seed: int = 0) -> list[InsectPlacement]:
+    """n insects on a square grid centred on the origin, spacing_m apart, each facing a random
+    heading (seeded): a dense crowd whose insects walk into each other."""
+    rng = np.random.default_rng(seed)
+    cols = math.ceil(math.sqrt(n))
+    return [InsectPlacement(name=f"insect{i}", x_m=(i % cols - (cols - 1) / 2) * spacing_m,
+                            y_m=(i // cols - (cols - 1) / 2) * spacing_m,
+                            yaw_deg=float(rng.uniform(-180.0, 180.0)))
+            for i in range(n)]
