@@ -262,6 +262,8 @@ def _run_bench(args: argparse.Namespace) -> dict:
         from cyborgsim.runs.search_run import bench_search
 
         summary.update(bench_search(30.0 if args.quick else 120.0))
+        summary.update(bench.bench_multi_insect(simulated_s=2.0 if args.quick else 10.0,
+                                                repeats=2 if args.quick else 3))
         write_json(staging / "summary.json", summary)
     print(f"wrote {out}")
     return summary

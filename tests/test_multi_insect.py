@@ -88,3 +88,41 @@ def test_kinematic_head_on_insects_stop_at_contact():
     world.run(10.0)
     assert a.x < b.x  # they did not pass through each other
     assert abs(b.x - a.x) >= 2 * world.params.clearance_m - 1e-6
+
+
+def test_cast_rays_read_as_the_rangefinder_sensors():
+    """Several insects: body_state casts the antennae and palp once per control period; the
+    readings are the rangefinder sensors' to the bit (a world of the same insects compiled
+    with its sensors, in the same state, near walls, a box and each other)."""
+    import mujoco
+    from dm_control import mjcf
+
+    from cyborgsim.worlds.arenas import Box
+    from cyborgsim.worlds.physics import attach_insects
+
+    def arena():
+        return InsectArena(size_m=(0.5, 0.5), boxes=(Box(0.2, 0.2, 0.05, 0.05, 0.005),))
+    placements = crowd_placements(9, 0.07)
+    world = PhysicsWorld(arena(), placements)
+    assert world.handles[0].palp_adr is None and world.model.nsensor == 9 * 10
+    reference = arena()
+    insects = attach_insects(reference, placements)
+    physics = mjcf.Physics.from_mjcf_model(reference.mjcf_model)
+    m, d = physics.model.ptr, physics.data.ptr
+    adr = [[int(physics.bind(s).adr) for s in (*ins.antenna_sensors, ins.palp_sensor)]
+           for ins in insects]
+    world.settle(0.2)
+    rng = np.random.default_rng(0)
+    cmds = [CpgInput(rng.uniform(3.0, 9.0), rng.uniform(0.5, 1.5), rng.uniform(0.5, 1.5))
+            for _ in range(9)]
+    hits = 0
+    for _ in range(150):
+        world.step(cmds)
+        d.qpos[:], d.qvel[:], d.act[:] = world.data.qpos, world.data.qvel, world.data.act
+        mujoco.mj_forward(m, d)
+        mujoco.mj_kinematics(world.model, world.data)  # the same poses in both
+        for i in range(9):
+            want = tuple(float(d.sensordata[a]) for a in adr[i])
+            assert world.rangefinders(i) == want
+            hits += sum(0 <= v < 0.1 for v in want)
+    assert hits > 500

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 import mujoco
@@ -10,7 +11,7 @@ import numpy as np
 from cyborgsim.body.cpg import CpgInput
 from cyborgsim.sensors.imu import IdealImu, ImuParams, MemsImu
 from cyborgsim.worlds.arenas import InsectArena
-from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld
+from cyborgsim.worlds.physics import InsectPlacement, PhysicsWorld, crowd_placements
 
 
 def _walking_inputs(n: int, seed: int = 0) -> list[CpgInput]:
@@ -233,3 +234,47 @@ def bench_sensor_loops(repeats: int = 3, search_s: float = 60.0) -> dict:
         "full_loop_over_mj_step_ratio": max(full) / max(raw),
         "sensor_loops_method": f"CPU time, best of {repeats}; indoor: its first {search_s:g} s",
     }
+
+
+def bench_multi_insect(counts: tuple[int, ...] = (1, 5, 10, 20), simulated_s: float = 10.0,
+                       repeats: int = 3, spacing_m: float = 0.08) -> dict:
+    """Insects in one physics world: n cpg-driven insects (each its own random walking inputs,
+    new every 0.5 s) starting as a crowd ``spacing_m`` apart in a 3 m x 3 m walled arena, so
+    that they walk into each other; ``PhysicsWorld.step`` for ``simulated_s`` after a 0.2 s
+    settle, on CPU time (``process_time``), best of ``repeats``. Per n: the real-time factor,
+    the CPU cost per insect-step relative to one insect's, the contacts between insects seen
+    at the control periods' ends and MuJoCo's warnings (world build included)."""
+    rows = {}
+    for n in counts:
+        world = PhysicsWorld(InsectArena(size_m=(3.0, 3.0)), crowd_placements(n, spacing_m))
+        steps = round(simulated_s / world.control_timestep_s)
+        inputs = [_walking_inputs(steps, seed=i) for i in range(n)]
+        per_step = list(zip(*inputs, strict=True))
+        root = world.model.body_rootid[world.model.geom_bodyid]
+        best, between = math.inf, 0
+        for _ in range(repeats):
+            world.reset()
+            world.settle(0.2)
+            between = 0
+            t0 = time.process_time()
+            for k, cmds in enumerate(per_step):
+                world.step(list(cmds))
+                if k % 10 == 0:  # sampled every 0.1 s, outside the timing's concern
+                    contact = world.data.contact
+                    a, b = root[contact.geom1], root[contact.geom2]
+                    between += int(np.sum((a != b) & (a != 0) & (b != 0)))
+            best = min(best, time.process_time() - t0)
+        rows[str(n)] = {"real_time_factor": simulated_s / best,
+                        "cpu_s_per_insect_step": best / (steps * n),
+                        "insect_contacts_sampled": between,
+                        "mujoco_warnings": world.mujoco_warnings()["total"],
+                        "memory_bytes": int(world.model.narena),
+                        "peak_memory_use_bytes": int(world.data.maxuse_arena
+                                                     + world.data.maxuse_stack)}
+    one = rows[str(counts[0])]["cpu_s_per_insect_step"]
+    for row in rows.values():
+        row["cost_per_insect_step_rel"] = row["cpu_s_per_insect_step"] / one
+    return {"multi_insect": rows,
+            "multi_insect_method": (f"{simulated_s:g} s simulated per run, CPU time, best of "
+                                    f"{repeats}; crowd {spacing_m * 100:g} cm apart in a "
+                                    "3 m x 3 m arena; relative to the first count")}

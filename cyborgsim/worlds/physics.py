@@ -128,8 +128,8 @@ class InsectHandles:
     gyro_adr: int
     quat_adr: int
     linacc_adr: int
-    antenna_adr: np.ndarray
-    palp_adr: int
+    antenna_adr: np.ndarray | None
+    palp_adr: int | None
     touch_adr: np.ndarray
     root_body_id: int
     camera_id: int
@@ -144,7 +144,27 @@ class PhysicsWorld:
         self.arena = arena
         self.placements = list(placements)
         self.insects = attach_insects(arena, self.placements)
+        # Antennae and palp (rangefinders) of several insects are cast by ``body_state``, once
+        # per control period, not by every physics substep's sensor stage: each ray is tested
+        # against every geom of the world, so their cost grows with the square of the number
+        # of insects (60 rays x 565 geoms for 20 insects: ~50 us of a 620 us step) while only
+        # the last substep's reading is ever read. ``mj_ray`` on the data the last substep left
+        # (the geom poses its sensors saw) with the sensor's site, body exclusion and cut-off
+        # gives the sensor's reading bit for bit (tests/test_multi_insect.py). One insect keeps
+        # its sensors.
+        self._cast_rays = len(self.insects) > 1
+        self._ray_cutoffs = np.zeros((len(self.insects), 3))
+        ray_sites = []
+        for i, insect in enumerate(self.insects):
+            sensors = (*insect.antenna_sensors, insect.palp_sensor)
+            ray_sites.append([sensor.site for sensor in sensors])
+            self._ray_cutoffs[i] = [float(sensor.cutoff or 0.0) for sensor in sensors]
+            if self._cast_rays:
+                for sensor in sensors:
+                    sensor.remove()
         self.physics = mjcf.Physics.from_mjcf_model(arena.mjcf_model)
+        self._ray_site_ids = [[int(self.physics.bind(site).element_id) for site in sites]
+                              for sites in ray_sites]
         self.model: mujoco.MjModel = self.physics.model.ptr
         self.data: mujoco.MjData = self.physics.data.ptr
         self.physics_timestep_s = float(self.model.opt.timestep)
@@ -176,6 +196,10 @@ class PhysicsWorld:
         self._leg_views = [(self._ctrl[_as_slice(h.actuator_ids)], self._act[_as_slice(h.act_adr)])
                            for h in self.handles]
         self._imu_spans = [(i, h.accel_adr, h.accel_adr + 13) for i, h in enumerate(self.handles)]
+        self._geom_hit = np.zeros(1, dtype=np.int32)
+        # Several insects: their IMU readings gathered in one indexing per substep.
+        self._imu_index = (np.array([np.arange(a, b) for _, a, b in self._imu_spans])
+                           if n > 1 else None)
         # MuJoCo's warning counters (per mjtWarning); an auto-reset after a bad state zeroes
         # them, so each control period adds what they gained since the last one.
         self._warning_number = self.data.warning.number
@@ -202,8 +226,10 @@ class PhysicsWorld:
             accel_adr=adr(insect.accelerometer), gyro_adr=adr(insect.gyro),
             quat_adr=adr(insect.orientation_sensor),
             linacc_adr=adr(insect.true_linacc_sensor),
-            antenna_adr=np.array([adr(s) for s in insect.antenna_sensors]),
-            palp_adr=adr(insect.palp_sensor),
+            # rangefinders: None where body_state casts the rays itself (several insects)
+            antenna_adr=(None if self._cast_rays
+                         else np.array([adr(s) for s in insect.antenna_sensors])),
+            palp_adr=None if self._cast_rays else adr(insect.palp_sensor),
             touch_adr=np.array([adr(s) for s in insect.foot_touch_sensors]),
             root_body_id=int(bind(insect.root_body).element_id),
             camera_id=int(bind(insect.thermal_camera).element_id),
@@ -267,15 +293,31 @@ class PhysicsWorld:
         rot = np.empty(9)
         mujoco.mju_quat2Mat(rot, quat)
         omega_world = rot.reshape(3, 3) @ qvel[h.qvel_adr + 3:h.qvel_adr + 6]  # local -> world
-        sensors = self.data.sensordata
+        if self._cast_rays:
+            left, right, palp = self.rangefinders(i)
+        else:
+            sensors = self.data.sensordata
+            left, right, palp = (float(sensors[h.antenna_adr[0]]),
+                                 float(sensors[h.antenna_adr[1]]), float(sensors[h.palp_adr]))
         return BodyState(
             t_s=float(self.data.time), x_m=float(qpos[h.qpos_adr]),
             y_m=float(qpos[h.qpos_adr + 1]), yaw_rad=yaw, pitch_rad=pitch,
             forward_speed_mps=float(vx * math.cos(yaw) + vy * math.sin(yaw)),
             yaw_rate_radps=float(omega_world[2]),
-            antenna_left_m=float(sensors[h.antenna_adr[0]]),
-            antenna_right_m=float(sensors[h.antenna_adr[1]]),
-            palp_m=float(sensors[h.palp_adr]))
+            antenna_left_m=left, antenna_right_m=right, palp_m=palp)
+
+    def rangefinders(self, i: int = 0) -> tuple[float, float, float]:
+        """Insect i's left and right antenna and palp readings (m), as its rangefinder sensors
+        read them at the last physics step: the distance along the site's z axis to the first
+        geom not of the site's body, -1 for none, clipped to the sensor's cut-off."""
+        m, d = self.model, self.data
+        out = []
+        for site, cutoff in zip(self._ray_site_ids[i], self._ray_cutoffs[i], strict=True):
+            direction = d.site_xmat[site].reshape(3, 3)[:, 2].copy()
+            dist = mujoco.mj_ray(m, d, d.site_xpos[site], direction, None, 1,
+                                 int(m.site_bodyid[site]), self._geom_hit)
+            out.append(float(min(max(dist, -cutoff), cutoff)) if cutoff > 0 else float(dist))
+        return out[0], out[1], out[2]
 
     def step(self, cpg_inputs: list[CpgInput]) -> None:
         """Advance one control period with each insect's CPG following its input."""
@@ -289,11 +331,15 @@ class PhysicsWorld:
         sensordata = self._sensordata
         block = self._imu_block
         spans = self._imu_spans
+        index = self._imu_index
         for k in range(self.n_substeps):
             mujoco.mj_step(m, d)
             # Sensors are evaluated inside mj_step for the state it started from.
-            for i, a, b in spans:
-                block[i, k] = sensordata[a:b]
+            if index is not None:
+                block[:, k] = sensordata[index]
+            else:
+                for i, a, b in spans:
+                    block[i, k] = sensordata[a:b]
         if self._warning_number.tobytes() != self._warning_seen:
             self._count_warnings()
 
