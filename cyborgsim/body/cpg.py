@@ -193,6 +193,7 @@ class TripodCpg:
         self.phase_rad = float(phase_rad)
         self._state = [0.0, 1.0, 1.0, 1.0]  # smoothed f, amp L, amp R, lift
         self._command = list(self._state)
+        self._input: CpgInput | None = None  # the input the command was last set from
         self.activity = 0.0  # 0 standing .. 1 stepping fully (start/stop ramps)
         self._stance_end = TWO_PI  # phase of liftoff at the smoothed frequency (standing: 2 pi)
         # Per leg: the phase at which it lifted off while it swings, None while it stands. A
@@ -210,6 +211,9 @@ class TripodCpg:
         self._foot = [[fx, fy] for _, fx, fy, *_ in self._leg_table]
 
     def set_input(self, cpg_input: CpgInput) -> None:
+        if cpg_input is self._input:  # the same (frozen) input again: the command it set holds
+            return
+        self._input = cpg_input
         c = cpg_input.validated()
         self._command = [c.step_frequency_hz, c.amplitude_left, c.amplitude_right, c.lift_scale]
 
