@@ -265,15 +265,15 @@ def bench_multi_insect(counts: tuple[int, ...] = (1, 5, 10, 20), simulated_s: fl
                     between += int(np.sum((a != b) & (a != 0) & (b != 0)))
             best = min(best, time.process_time() - t0)
         rows[str(n)] = {"real_time_factor": simulated_s / best,
-                        "cpu_s_per_insect_step": best / (steps * n),
+                        "cpu_us_per_insect_step": best / (steps * n) * 1e6,
                         "insect_contacts_sampled": between,
                         "mujoco_warnings": world.mujoco_warnings()["total"],
                         "memory_bytes": int(world.model.narena),
                         "peak_memory_use_bytes": int(world.data.maxuse_arena
                                                      + world.data.maxuse_stack)}
-    one = rows[str(counts[0])]["cpu_s_per_insect_step"]
+    one = rows[str(counts[0])]["cpu_us_per_insect_step"]
     for row in rows.values():
-        row["cost_per_insect_step_rel"] = row["cpu_s_per_insect_step"] / one
+        row["cost_per_insect_step_rel"] = row["cpu_us_per_insect_step"] / one
     return {"multi_insect": rows,
             "multi_insect_method": (f"{simulated_s:g} s simulated per run, CPU time, best of "
                                     f"{repeats}; crowd {spacing_m * 100:g} cm apart in a "
