@@ -57,13 +57,47 @@ def quat_to_euler_zyx(q: np.ndarray) -> tuple[float, float, float]:
     return yaw, pitch, roll
 
 
+# MuJoCo's memory (``<size memory>``: the arena for contacts and constraint rows, and the stack
+# of mj_step's temporaries) for a world of several insects. One insect keeps MuJoCo's own
+# default (14 MiB for every shipped scene), so its runs are unchanged. Measured on a dense
+# crowd (``multi_insect_memory_use``: 1-20 insects 6 cm apart, walking 3 s in a 3 m x 3 m
+# arena, MuJoCo 4.1) the peak use (maxuse_arena + maxuse_stack) is at most 42 KB per insect
+# (6 contacts, 18 constraint rows each); the budget of 1 MiB per insect is 25x that, room for
+# piles where every insect touches several others (~300 contacts per insect at ~3.5 KB per
+# contact with its rows). Every world geom (wall, box, ramp, solid object) adds 64 KiB: ~18
+# contacts with its rows, for insects pressed against it.
+MEMORY_BASE_BYTES = 14 * 2**20
+MEMORY_PER_INSECT_BYTES = 2**20
+MEMORY_PER_OBJECT_BYTES = 64 * 2**10
+
+
+def memory_bytes(n_insects: int, n_objects: int) -> int:
+    """The memory a world of n_insects and n_objects world geoms is given (n > 1)."""
+    return (MEMORY_BASE_BYTES + MEMORY_PER_INSECT_BYTES * n_insects
+            + MEMORY_PER_OBJECT_BYTES * n_objects)
+
+
 def attach_insects(arena: InsectArena, placements: list[InsectPlacement]) -> list[Cockroach]:
-    """Create one Cockroach per placement and attach it to the arena with a free joint."""
+    """Create one Cockroach per placement and attach it to the arena with a free joint.
+
+    With several insects each attachment frame is put at its placement (and the model's memory
+    sized for them, ``memory_bytes``), so the compiled model's reference pose (where the
+    compiler and the first forward pass see the insects) has them apart: all at the origin,
+    their colliding geoms interpenetrate and overflow any memory (mjWARN_CNSTRFULL). A single
+    insect is left at the origin, as before (its compiled model stays bit-for-bit the same).
+    """
+    several = len(placements) > 1
+    if several:
+        n_objects = len(arena.mjcf_model.worldbody.find_all("geom"))
+        arena.mjcf_model.size.memory = str(memory_bytes(len(placements), n_objects))
     insects = []
     for p in placements:
         insect = Cockroach(name=p.name, backpack_mass_kg=p.backpack_mass_kg,
                            foot_friction=p.foot_friction)
-        arena.add_free_entity(insect)
+        frame = arena.add_free_entity(insect)
+        if several:
+            frame.pos = (p.x_m, p.y_m,
+                         insect.home_height_m + arena.ground_height_m(p.x_m, p.y_m))
         insects.append(insect)
     return insects
 
@@ -95,8 +129,8 @@ class InsectHandles:
     gyro_adr: int
     quat_adr: int
     linacc_adr: int
-    antenna_adr: np.ndarray
-    palp_adr: int
+    antenna_adr: np.ndarray | None
+    palp_adr: int | None
     touch_adr: np.ndarray
     root_body_id: int
     camera_id: int
@@ -111,7 +145,27 @@ class PhysicsWorld:
         self.arena = arena
         self.placements = list(placements)
         self.insects = attach_insects(arena, self.placements)
+        # Antennae and palp (rangefinders) of several insects are cast by ``body_state``, once
+        # per control period, not by every physics substep's sensor stage: each ray is tested
+        # against every geom of the world, so their cost grows with the square of the number
+        # of insects (60 rays x 565 geoms for 20 insects: ~50 us of a 620 us step) while only
+        # the last substep's reading is ever read. ``mj_ray`` on the data the last substep left
+        # (the geom poses its sensors saw) with the sensor's site, body exclusion and cut-off
+        # gives the sensor's reading bit for bit (tests/test_multi_insect.py). One insect keeps
+        # its sensors.
+        self._cast_rays = len(self.insects) > 1
+        self._ray_cutoffs = np.zeros((len(self.insects), 3))
+        ray_sites = []
+        for i, insect in enumerate(self.insects):
+            sensors = (*insect.antenna_sensors, insect.palp_sensor)
+            ray_sites.append([sensor.site for sensor in sensors])
+            self._ray_cutoffs[i] = [float(sensor.cutoff or 0.0) for sensor in sensors]
+            if self._cast_rays:
+                for sensor in sensors:
+                    sensor.remove()
         self.physics = mjcf.Physics.from_mjcf_model(arena.mjcf_model)
+        self._ray_site_ids = [[int(self.physics.bind(site).element_id) for site in sites]
+                              for sites in ray_sites]
         self.model: mujoco.MjModel = self.physics.model.ptr
         self.data: mujoco.MjData = self.physics.data.ptr
         self.physics_timestep_s = float(self.model.opt.timestep)
@@ -160,13 +214,22 @@ class PhysicsWorld:
             self._body_views.append((
                 qpos[h.qpos_adr + 3:h.qpos_adr + 7], qvel[h.qvel_adr + 3:h.qvel_adr + 6], rot,
                 rot.reshape(3, 3), qpos[h.qpos_adr:h.qpos_adr + 2],
-                qvel[h.qvel_adr:h.qvel_adr + 2], self._sensordata, int(h.antenna_adr[0]),
-                int(h.antenna_adr[1]), int(h.palp_adr)))
+                qvel[h.qvel_adr:h.qvel_adr + 2], self._sensordata,
+                # without rangefinder sensors (several insects: cast per period) no addresses
+                *((-1, -1, -1) if h.antenna_adr is None else
+                  (int(h.antenna_adr[0]), int(h.antenna_adr[1]), int(h.palp_adr)))))
+        self._geom_hit = np.zeros(1, dtype=np.int32)
+        # Several insects: their IMU readings gathered in one indexing per substep.
+        self._imu_index = (np.array([np.arange(a, b) for _, a, b in self._imu_spans])
+                           if n > 1 else None)
         # MuJoCo's warning counters (per mjtWarning); an auto-reset after a bad state zeroes
         # them, so each control period adds what they gained since the last one.
         self._warning_number = self.data.warning.number
         self.warning_counts = np.zeros(len(self._warning_number), dtype=np.int64)
         self._warning_seen = self._warning_number.tobytes()
+        # Warnings of the compiler's first forward pass (in the reference pose), which a
+        # reset would zero: counted in every mujoco_warnings() of this world.
+        self.build_warning_counts = self._warning_number.astype(np.int64).copy()
         self.reset()
 
     def _handles(self, insect: Cockroach) -> InsectHandles:
@@ -185,8 +248,10 @@ class PhysicsWorld:
             accel_adr=adr(insect.accelerometer), gyro_adr=adr(insect.gyro),
             quat_adr=adr(insect.orientation_sensor),
             linacc_adr=adr(insect.true_linacc_sensor),
-            antenna_adr=np.array([adr(s) for s in insect.antenna_sensors]),
-            palp_adr=adr(insect.palp_sensor),
+            # rangefinders: None where body_state casts the rays itself (several insects)
+            antenna_adr=(None if self._cast_rays
+                         else np.array([adr(s) for s in insect.antenna_sensors])),
+            palp_adr=None if self._cast_rays else adr(insect.palp_sensor),
             touch_adr=np.array([adr(s) for s in insect.foot_touch_sensors]),
             root_body_id=int(bind(insect.root_body).element_id),
             camera_id=int(bind(insect.thermal_camera).element_id),
@@ -249,13 +314,29 @@ class PhysicsWorld:
         vx, vy = v_xy.tolist()  # world frame
         mujoco.mju_quat2Mat(rot, quat)
         omega_world = np.matmul(rot33, omega_local)  # local -> world
+        if self._cast_rays:
+            left, right, palp_m = self.rangefinders(i)
+        else:
+            left, right, palp_m = (float(sensors[antenna_left]), float(sensors[antenna_right]),
+                                   float(sensors[palp]))
         return BodyState(
             t_s=float(self.data.time), x_m=x, y_m=y, yaw_rad=yaw, pitch_rad=pitch,
             forward_speed_mps=vx * math.cos(yaw) + vy * math.sin(yaw),
             yaw_rate_radps=float(omega_world[2]),
-            antenna_left_m=float(sensors[antenna_left]),
-            antenna_right_m=float(sensors[antenna_right]),
-            palp_m=float(sensors[palp]))
+            antenna_left_m=left, antenna_right_m=right, palp_m=palp_m)
+
+    def rangefinders(self, i: int = 0) -> tuple[float, float, float]:
+        """Insect i's left and right antenna and palp readings (m), as its rangefinder sensors
+        read them at the last physics step: the distance along the site's z axis to the first
+        geom not of the site's body, -1 for none, clipped to the sensor's cut-off."""
+        m, d = self.model, self.data
+        out = []
+        for site, cutoff in zip(self._ray_site_ids[i], self._ray_cutoffs[i], strict=True):
+            direction = d.site_xmat[site].reshape(3, 3)[:, 2].copy()
+            dist = mujoco.mj_ray(m, d, d.site_xpos[site], direction, None, 1,
+                                 int(m.site_bodyid[site]), self._geom_hit)
+            out.append(float(min(max(dist, -cutoff), cutoff)) if cutoff > 0 else float(dist))
+        return out[0], out[1], out[2]
 
     def step(self, cpg_inputs: list[CpgInput]) -> None:
         """Advance one control period with each insect's CPG following its input."""
@@ -274,11 +355,11 @@ class PhysicsWorld:
             for row in self._single_rows:
                 step(m, d)
                 row[...] = readings
-        else:
-            for copies in self._imu_copies:
+        else:  # several insects: their IMU readings gathered in one indexing per substep
+            sensordata, block, index = self._sensordata, self._imu_block, self._imu_index
+            for k in range(self.n_substeps):
                 step(m, d)
-                for row, readings in copies:
-                    row[...] = readings
+                block[:, k] = sensordata[index]
         if self._warning_number.tobytes() != self._warning_seen:
             self._count_warnings()
 
@@ -289,12 +370,13 @@ class PhysicsWorld:
         self._warning_seen = now.tobytes()
 
     def mujoco_warnings(self) -> dict:
-        """MuJoCo's warnings since the world was reset, counted at each control period:
+        """MuJoCo's warnings since the world was reset (and those of building it), counted at
+        each control period:
         ``by_type`` (mjtWarning name, e.g. ``mjWARN_CNSTRFULL`` -> count, those that occurred)
         and ``total``."""
-        by_type = {mujoco.mjtWarning(i).name: int(n)
-                   for i, n in enumerate(self.warning_counts) if n}
-        return {"by_type": by_type, "total": int(self.warning_counts.sum())}
+        counts = self.warning_counts + self.build_warning_counts
+        by_type = {mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(counts) if n}
+        return {"by_type": by_type, "total": int(counts.sum())}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -343,3 +425,14 @@ def insect_footprint() -> Footprint:
     lo, hi = corners.min(axis=0) - origin, corners.max(axis=0) - origin
     return Footprint(float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]),
                      float(hi[2] - lo[2]))
+
+
+def crowd_placements(n: int, spacing_m: float = 0.08, seed: int = 0) -> list[InsectPlacement]:
+    """n insects on a square grid centred on the origin, spacing_m apart, each facing a random
+    heading (seeded): a dense crowd whose insects walk into each other."""
+    rng = np.random.default_rng(seed)
+    cols = math.ceil(math.sqrt(n))
+    return [InsectPlacement(name=f"insect{i}", x_m=(i % cols - (cols - 1) / 2) * spacing_m,
+                            y_m=(i // cols - (cols - 1) / 2) * spacing_m,
+                            yaw_deg=float(rng.uniform(-180.0, 180.0)))
+            for i in range(n)]
