@@ -2,7 +2,8 @@
 summaries key for key, apart from timing and path keys.
 
     python tools/same_figures.py run OUT [--repo DIR]     # each command into OUT/<label>
-    python tools/same_figures.py compare BEFORE AFTER     # exit 1 if any figure differs
+    python tools/same_figures.py compare BEFORE AFTER [--new KEY ...]
+                                                          # exit 1 if any figure differs
 
 ``--repo`` runs another checkout's code (e.g. a ``git worktree`` of the commit before the
 change) with this interpreter; its own models and scenarios are used.
@@ -53,8 +54,10 @@ def run(out: Path, repo: Path) -> int:
     return 1 if failed else 0
 
 
-def differences(before: object, after: object, where: str = "") -> list[str]:
-    """Each place where ``after`` differs from ``before`` (timing and path keys skipped)."""
+def differences(before: object, after: object, where: str = "",
+                new_ok: frozenset[str] = frozenset()) -> list[str]:
+    """Each place where ``after`` differs from ``before`` (timing and path keys skipped; a key
+    of ``new_ok`` that only ``after`` has is an addition, not a difference)."""
     if isinstance(before, dict) and isinstance(after, dict):
         out = []
         for key in sorted(set(before) | set(after)):
@@ -64,15 +67,16 @@ def differences(before: object, after: object, where: str = "") -> list[str]:
             if key not in after:
                 out.append(f"{here}: missing after")
             elif key not in before:
-                out.append(f"{here}: new after")
+                if key not in new_ok:
+                    out.append(f"{here}: new after")
             else:
-                out.extend(differences(before[key], after[key], here))
+                out.extend(differences(before[key], after[key], here, new_ok))
         return out
     if isinstance(before, list) and isinstance(after, list):
         if len(before) != len(after):
             return [f"{where}: {len(before)} items before, {len(after)} after"]
         return [d for i, (b, a) in enumerate(zip(before, after, strict=True))
-                for d in differences(b, a, f"{where}[{i}]")]
+                for d in differences(b, a, f"{where}[{i}]", new_ok)]
     if isinstance(before, float) and isinstance(after, float) and \
             math.isnan(before) and math.isnan(after):
         return []
@@ -82,8 +86,9 @@ def differences(before: object, after: object, where: str = "") -> list[str]:
     return [] if before == after else [f"{where}: {before!r} -> {after!r}"]
 
 
-def compare(before: Path, after: Path) -> int:
-    """Print one line per summary (same, or its differences); 1 if any differs or is missing."""
+def compare(before: Path, after: Path, new_ok: frozenset[str] = frozenset()) -> int:
+    """Print one line per summary (same, or its differences); 1 if any differs or is missing.
+    Keys of ``new_ok`` that only ``after`` has are listed as additions."""
     bad = 0
     for label in COMMANDS:
         files = [d / label / "summary.json" for d in (before, after)]
@@ -93,9 +98,11 @@ def compare(before: Path, after: Path) -> int:
             bad += 1
             continue
         b, a = (json.loads(f.read_text(encoding="utf-8")) for f in files)
-        diffs = differences(b, a)
+        diffs = differences(b, a, new_ok=new_ok)
         bad += bool(diffs)
-        print(f"{label}: " + ("identical" if not diffs else f"{len(diffs)} differences"))
+        added = sorted(k for k in new_ok if k in a and k not in b)
+        print(f"{label}: " + ("identical" if not diffs else f"{len(diffs)} differences")
+              + (f" (new keys: {', '.join(added)})" if added else ""))
         for d in diffs[:20]:
             print(f"    {d}")
     print(f"{len(COMMANDS) - bad} of {len(COMMANDS)} summaries identical "
@@ -112,10 +119,12 @@ def main() -> int:
     p = sub.add_parser("compare")
     p.add_argument("before", type=Path)
     p.add_argument("after", type=Path)
+    p.add_argument("--new", nargs="*", default=[], metavar="KEY",
+                   help="keys the change adds: listed, not counted as differences")
     args = parser.parse_args()
     if args.command == "run":
         return run(args.out.resolve(), args.repo.resolve())
-    return compare(args.before, args.after)
+    return compare(args.before, args.after, frozenset(args.new))
 
 
 if __name__ == "__main__":
