@@ -4,13 +4,15 @@ Each new destination has a bearing drawn uniformly in [0, 360) deg *relative to 
 heading* and a distance drawn by the strategy:
 
 - ``fixed``: always 0.5 m (the human detector's minimum useful range);
-- ``levy``: power-law step lengths P(l) ~ l^-mu for l >= l_min, mu = 2 (optimal for sparse,
-  revisitable targets: Viswanathan et al., Nature 1999), drawn by inverse-transform sampling
-  l = l_min * U^(-1/(mu - 1)) (SPEC section 10), l_min = 0.5 m. With mu = 2 the mean is
-  unbounded; draws are not truncated (a far destination simply ends at a wall, see below).
-  Mantegna's algorithm (Mantegna, Phys Rev E 1994) is the other standard generator; the
-  power-law form is used because its minimum step is exact and its one parameter is mu;
-- ``uniform``: uniform in [0.5, 20] m;
+- ``levy``: power-law step lengths P(l) ~ l^-mu for l >= l_min, default mu = 2 (optimal for
+  sparse, revisitable targets: Viswanathan et al., Nature 1999), drawn by inverse-transform
+  sampling l = l_min * U^(-1/(mu - 1)) (SPEC section 10), default l_min = 0.5 m. With mu <= 2
+  the mean is unbounded; draws are not truncated (a far destination simply ends at a wall,
+  see below). Mantegna's algorithm (Mantegna, Phys Rev E 1994) is the other standard
+  generator; the power-law form is used because its minimum step is exact and its one
+  parameter is mu. SPEC leaves mu open (1 < mu <= 3) and the search time depends on it
+  strongly: ``ExplorationParams.steps`` sets it (``study strategies --levy-mu-sweep``);
+- ``uniform``: uniform in [min, max], default [0.5, 20] m;
 - ``brownian``: 30 m, the arena's longest length: a new destination whenever a wall is met.
 
 Wall rule (SPEC section 5): when the insect is within 10 cm of a wall because the destination
@@ -108,6 +110,8 @@ class ExplorationParams:
     # the next destination's first heading correction does not bring it straight back.
     escape_m: float = 0.30
     navigator: WaypointParams = dataclasses.field(default_factory=WaypointParams)
+    # The strategies' step lengths: Levy exponent mu and minimum step, uniform range, ...
+    steps: StrategyParams = dataclasses.field(default_factory=StrategyParams)
 
 
 class ImuPose:
@@ -133,16 +137,17 @@ class Explorer:
 
     strategy: one of STRATEGIES; bounds_m: the arena rectangle (xmin, ymin, xmax, ymax) from
     on-board configuration; rng: the backpack's random generator; pose: None for the tracking
-    pose, or an ``ImuPose``; navigator_factory: destination -> Navigator (default: today's
-    waypoint follower). While its last pulse train runs the controller only updates its pose
-    (the navigator is not consulted), so its output can change only when a train ends: the
-    kinematic world relies on this to call it only then. ``destinations`` logs (t, x, y, kind)
+    pose, or an ``ImuPose``; params.steps: the strategies' step lengths; navigator_factory:
+    destination -> Navigator (default: today's waypoint follower). While its last pulse train
+    runs the controller only updates its pose (the navigator is not consulted), so its output
+    can change only when a train ends: the kinematic world relies on this to call it only
+    then. ``destinations`` logs (t, x, y, kind)
     with kind "draw" or "escape".
     """
 
     def __init__(self, strategy: str, bounds_m: tuple[float, float, float, float],
                  rng: np.random.Generator, params: ExplorationParams = ExplorationParams(),
-                 steps: StrategyParams = StrategyParams(), pose: ImuPose | None = None,
+                 pose: ImuPose | None = None,
                  navigator_factory: Callable[[tuple[float, float]], Navigator] | None = None):
         self.strategy = check_strategy(strategy)
         if not (bounds_m[2] > bounds_m[0] and bounds_m[3] > bounds_m[1]):
@@ -150,7 +155,7 @@ class Explorer:
         self.bounds_m = tuple(float(b) for b in bounds_m)
         self.rng = rng
         self.params = params
-        self.steps = steps
+        self.steps = params.steps
         self.pose_source = pose
         self.navigator_factory = navigator_factory or (
             lambda dest: WaypointFollower([dest], params.navigator))

@@ -151,7 +151,8 @@ def make_search(insect: InsectSpec, seed: int, arena_size_m: tuple[float, float]
     spec = insect.controller
     sx, sy = arena_size_m
     params = SearchParams(environment=spec.environment, steering_mode=spec.navigator.mode,
-                          exploration=ExplorationParams(navigator=spec.navigator))
+                          exploration=ExplorationParams(navigator=spec.navigator,
+                                                        steps=spec.steps))
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(12,)))
     return HumanSearch((-sx / 2, -sy / 2, sx / 2, sy / 2), rng, check, imu_gain,
                        (insect.placement.x_m, insect.placement.y_m), params)

@@ -120,6 +120,11 @@ def from_dict(raw: Mapping[str, Any], path: Path) -> Scenario:
         if spec.needs_camera and not insect["camera"]:
             raise ScenarioError(f"{path}: key 'insects[{i}].camera': the {kind} "
                                 f"controller needs the thermal camera; allowed: true")
+        low, high = insect["controller"]["uniform_min_m"], insect["controller"]["uniform_max_m"]
+        if not high > low:
+            raise ScenarioError(f"{path}: key 'insects[{i}].controller.uniform_max_m' = {high!r} "
+                                f"is not above uniform_min_m = {low!r}; allowed: "
+                                f"uniform_max_m > uniform_min_m")
         if insect["profile_file"] and not Path(insect["profile_file"]).is_file():
             raise ScenarioError(f"{path}: key 'insects[{i}].profile_file': no such file "
                                 f"{insect['profile_file']!r}")

@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, ClassVar
 
+from controllers.exploration import StrategyParams
 from controllers.waypoints import WaypointParams
 from cyborgsim.body.cpg import (
     MAX_LIFT_SCALE,
@@ -127,17 +128,21 @@ class OvenImuSpec(ControllerSpec):
 @dataclasses.dataclass(frozen=True)
 class SearchSpec(ControllerSpec):
     """``controllers.explorer.HumanSearch`` with the SPEC section 4 rules of ``environment``;
-    imu_gain as for ``oven_imu`` (unused with tracking)."""
+    imu_gain as for ``oven_imu`` (unused with tracking); steps: Phase I's step lengths (Levy
+    exponent and minimum step, uniform range; ``controllers.exploration.StrategyParams``)."""
 
     kind: ClassVar[str] = "search"
     needs_camera: ClassVar[bool] = True
     navigator: WaypointParams
     environment: str
     imu_gain: float
+    steps: StrategyParams = dataclasses.field(default_factory=StrategyParams)
 
     @classmethod
     def from_table(cls, table: Mapping[str, Any]) -> SearchSpec:
-        return cls(_navigator(table), table["environment"], table["imu_gain"])
+        return cls(_navigator(table), table["environment"], table["imu_gain"],
+                   StrategyParams(levy_min_m=table["levy_min_step_m"], levy_mu=table["levy_mu"],
+                                  uniform_m=(table["uniform_min_m"], table["uniform_max_m"])))
 
 
 # ------------------------------------------------------------------------------- the schema
@@ -212,6 +217,12 @@ SCHEMA = Section({
             "imu_gain": Field(float, 0.0, 0.0, 1e6),
             # search (controllers.explorer): the SPEC section 4 switching rules to use
             "environment": Field(str, "indoor", choices=("indoor", "outdoor")),
+            # search, Phase I (controllers.exploration.StrategyParams): the Levy exponent mu
+            # and minimum step, the uniform strategy's range (max > min: checked on load)
+            "levy_mu": Field(float, 2.0, 1.0, 3.0, exclusive_minimum=True),
+            "levy_min_step_m": Field(float, 0.5, 0.0, 10.0, exclusive_minimum=True),
+            "uniform_min_m": Field(float, 0.5, 0.0, 100.0, exclusive_minimum=True),
+            "uniform_max_m": Field(float, 20.0, 0.0, 100.0, exclusive_minimum=True),
         }),
     }, many=True),
     "thermal": Section({
