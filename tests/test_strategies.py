@@ -12,10 +12,13 @@ from scipy import stats
 from controllers.api import ImuSample, Observation, TrackingPose
 from controllers.exploration import (
     STRATEGIES,
+    ExplorationParams,
     Explorer,
     StrategyParams,
     draw_step_length,
 )
+from cyborgsim.studies import strategies
+from cyborgsim.studies.runner import RunnerConfig
 
 BOUNDS = (-10.0, -10.0, 10.0, 10.0)
 _IMU = ImuSample(0.0, np.array([0.0, 0.0, 9.81]), np.zeros(3), np.array([1.0, 0, 0, 0]))
@@ -146,3 +149,58 @@ def test_every_strategy_drives_the_waypoint_follower():
         assert cmd is not None and cmd.duration_s == 0.5
         assert ex.step(_obs(0.2, 0.0, 0.0, 0.0)) is None  # the train is still running
         assert ex.step(_obs(0.5, 0.0, 0.0, 0.0)) is not None
+
+
+def test_the_step_lengths_are_exploration_parameters():
+    """ExplorationParams.steps sets the Levy exponent and minimum step and the uniform range
+    the explorer draws with (issue 25 item 7)."""
+    steps = StrategyParams(levy_mu=3.0, levy_min_m=0.2, uniform_m=(1.0, 2.0))
+    for strategy, check in (
+            ("levy", lambda d: d.min() >= 0.2 and abs((d > 0.4).mean() - 0.25) < 0.02),
+            ("uniform", lambda d: d.min() >= 1.0 and d.max() <= 2.0)):
+        made = []
+
+        def factory(dest, made=made):
+            nav = _FakeNavigator(dest)
+            made.append(nav)
+            return nav
+
+        ex = Explorer(strategy, BOUNDS, np.random.default_rng(5), ExplorationParams(steps=steps),
+                      navigator_factory=factory)
+        for k in range(4000):
+            ex.step(_obs(float(k), 0.0, 0.0, 0.0))
+            made[-1].done = True
+        assert check(np.array([math.hypot(*n.dest) for n in made]))  # P(l > 2 l_min) = 1/4
+
+
+def test_levy_exponent_sweep_small(tmp_path):
+    """The sweep: same seeds at every exponent, the levy behaviour's trials reused at its own
+    exponent, intervals per point, the plot."""
+    s = strategies.run_strategy_study(tmp_path, 2, 1.0, config=RunnerConfig(workers=1,
+                                                                             progress=False),
+                                      behaviours=("levy", "uniform"),
+                                      levy_mu_sweep=(1.5, 2.0, 1.5))
+    sweep = s["levy_mu_sweep"]
+    assert [p["levy_mu"] for p in sweep["points"]] == [1.5, 2.0]
+    assert {p["trials"] for p in sweep["points"]} == {2}
+    assert sorted(f.name for f in (tmp_path / "trials").iterdir() if "mu" in f.name) == [
+        "levy-mu1.5-000.json", "levy-mu1.5-001.json"]  # 2.0 is the levy behaviour's
+    at2, levy = sweep["points"][1], s["behaviours"]["levy"]
+    assert at2["coverage_pct_at_end"]["mean"] == levy["coverage_pct_at_h"]["1"]["mean"]
+    assert at2["success_rate"] == levy["success_rate"]
+    assert at2["search_time_min"]["mean"] == levy["search_time_min"]["mean"]
+    for p in sweep["points"]:
+        cov = p["coverage_pct_at_end"]
+        assert cov["n"] == 2 and cov["ci95"][0] <= cov["mean"] <= cov["ci95"][1]
+        lo, hi = p["success_ci95"]
+        assert 0.0 <= lo <= p["success_rate"] <= hi <= 1.0
+    assert sweep["points"][0]["coverage_pct_at_end"] != sweep["points"][1]["coverage_pct_at_end"]
+    assert sweep["uniform_reference"]["uniform_m"] == [0.5, 20.0]
+    assert s["protocol"]["steps"] == {"levy_mu": 2.0, "levy_min_m": 0.5, "uniform_m": [0.5, 20.0]}
+    assert (tmp_path / "levy_mu_sweep.png").stat().st_size > 0
+
+
+def test_sweep_exponents_are_checked(tmp_path):
+    with pytest.raises(ValueError, match=r"levy_mu must be in \(1, 3\]"):
+        strategies.run_strategy_study(tmp_path, 1, 0.01, levy_mu_sweep=(1.0,))
+    assert not any(tmp_path.iterdir())
