@@ -349,6 +349,37 @@ CASES = [
          ["study", "strategies", "--trials", "2", "--hours", "0.01", "--workers", "1", "--out",
           "{tmp}/out"], 130, ("interrupted",), signals=((0.0, signal.SIGINT),),
          partial_may_stay=True),
+    # issue 25 item 7 (Phase I's step lengths: study strategies and the search scenarios)
+    Case("strategies-levy-mu-one", {},
+         ["study", "strategies", "--levy-mu", "1", "--out", "{tmp}/out"], 2,
+         ("--levy-mu", "'1' is out of range", "> 1 and <= 3")),
+    Case("strategies-levy-mu-above-three", {},
+         ["study", "strategies", "--levy-mu", "3.5", "--out", "{tmp}/out"], 2,
+         ("--levy-mu", "'3.5' is out of range", "> 1 and <= 3")),
+    Case("strategies-levy-min-step-zero", {},
+         ["study", "strategies", "--levy-min-step-m", "0", "--out", "{tmp}/out"], 2,
+         ("--levy-min-step-m", "out of range", "> 0 and <= 10")),
+    Case("strategies-uniform-max-below-min", {},
+         ["study", "strategies", "--uniform-min-m", "5", "--uniform-max-m", "2", "--out",
+          "{tmp}/out"], 2,
+         ("study strategies: --uniform-max-m 2 is not above --uniform-min-m 5",
+          "allowed: --uniform-max-m > --uniform-min-m")),
+    Case("strategies-sweep-exponent-out-of-range", {},
+         ["study", "strategies", "--levy-mu-sweep", "1.5,3.5", "--out", "{tmp}/out"], 2,
+         ("--levy-mu-sweep", "'1.5,3.5' is out of range", "each > 1 and <= 3")),
+    Case("strategies-sweep-not-numbers", {},
+         ["study", "strategies", "--levy-mu-sweep", "1.5,two", "--out", "{tmp}/out"], 2,
+         ("--levy-mu-sweep", "is not a list of numbers")),
+    Case("search-levy-mu-one", {"s.toml": _with(
+        ('drive = "cpg"', 'camera = true\n[insects.controller]\nkind = "search"\nlevy_mu = 1.0'),
+        extra=PERSON.replace("x_m = 0.0", "x_m = 0.4"))}, SCEN, 2,
+         ("s.toml", "insects[0].controller.levy_mu", "1.0")),
+    Case("search-uniform-range-reversed", {"s.toml": _with(
+        ('drive = "cpg"', 'camera = true\n[insects.controller]\nkind = "search"\n'
+         'uniform_min_m = 3.0\nuniform_max_m = 1.0'),
+        extra=PERSON.replace("x_m = 0.0", "x_m = 0.4"))}, SCEN, 2,
+         ("s.toml", "insects[0].controller.uniform_max_m' = 1.0",
+          "is not above uniform_min_m = 3.0", "allowed: uniform_max_m > uniform_min_m")),
 ]
 
 

@@ -276,3 +276,25 @@ def test_video_without_opengl_and_ctrl_c_keeps_a_valid_summary(tmp_path: Path, c
     assert summary["video"]["renderer"].startswith("opencv")
     assert summary["video"]["frames"] == 4  # at the start, then one per simulated second
     assert (out / "search.mp4").stat().st_size > 1000
+
+
+def test_phase1_step_lengths_from_the_scenario(tmp_path: Path, monkeypatch) -> None:
+    """[insects.controller] levy_mu, levy_min_step_m, uniform_min_m, uniform_max_m reach the
+    search's Phase I explorer (issue 25 item 7); without them, SPEC section 5's."""
+    import controllers.classifier as classifier
+    from controllers.exploration import StrategyParams
+    from cyborgsim.runs.backpacks import make_search
+    from cyborgsim.scenario.loader import load
+
+    monkeypatch.setattr(classifier, "OnBoardHumanCheck", lambda: _ReadyFake(True))
+    assert load("indoor").insects[0].controller.steps == StrategyParams()
+    path = tmp_path / "s.toml"
+    path.write_text(INDOOR.replace('mode = "predictive"\n', 'mode = "predictive"\nlevy_mu = 2.5\n'
+                                   'levy_min_step_m = 0.3\nuniform_min_m = 1.0\n'
+                                   'uniform_max_m = 4.0\n', 1))
+    insect = load(str(path)).insects[0]
+    want = StrategyParams(levy_mu=2.5, levy_min_m=0.3, uniform_m=(1.0, 4.0))
+    assert insect.controller.steps == want
+    search = make_search(insect, 0, (4.8, 6.6), 1.0)
+    assert search.params.exploration.steps == want
+    assert search.params.exploration.navigator.mode == "predictive"
