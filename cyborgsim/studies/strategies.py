@@ -319,10 +319,11 @@ def _plot_sweep(out_dir: Path, sweep: dict, hours: float) -> None:
                         label=f"uniform {ref['uniform_m'][0]:g}-{ref['uniform_m'][1]:g} m "
                               f"(mean)")
     axes[0].legend()
-    for ax, p in zip([axes[0]] * len(pts), pts, strict=True):
-        ax.annotate(f"{p['success_rate']:.0%}" if p["success_rate"] is not None else "",
-                    (p["levy_mu"], p["search_time_min"]["mean"] or 0.0),
-                    textcoords="offset points", xytext=(6, 6), fontsize=8)
+    for p in pts:  # the share found beside each point (none found: no point)
+        if p["success_rate"] is not None and p["search_time_min"]["mean"] is not None:
+            axes[0].annotate(f"{p['success_rate']:.0%}",
+                             (p["levy_mu"], p["search_time_min"]["mean"]),
+                             textcoords="offset points", xytext=(6, 6), fontsize=8)
     n = max((p["trials"] for p in pts), default=0)
     fig.suptitle(f"Levy exponent sweep: {n} seeds per exponent, {hours:g} h "
                  f"(labels: share found)")
