@@ -32,7 +32,7 @@ COMMANDS: dict[str, list[str]] = {
 # (``calibration_s`` is the oven study's calibration wall time.)
 TIMING_KEYS = {"wall_clock_s", "cpu_s", "cpu_s_per_run", "cpu_s_per_trial", "real_time_factor",
                "cpu_real_time_factor", "runtime_s", "cluster_start_s", "calibration_s",
-               "inference_us", "runner", "workers"}
+               "inference_us", "runner", "workers", "study_wall_clock_s"}
 PATH_KEYS = {"scenario_file", "out", "out_dir", "path"}
 
 
