@@ -89,6 +89,5 @@ def test_no_import_circle() -> None:
         state[m] = 2
         return None
 
-    for m in sorted(graph):
-        if m not in state and (cycle := visit(m)):
-            pytest.fail("import circle: " + " -> ".join(cycle))
+    cycles = [cycle for m in sorted(graph) if m not in state and (cycle := visit(m))]
+    assert not cycles, "import circle: " + " -> ".join(cycles[0])
